@@ -1,0 +1,40 @@
+"""awevsm: a differentiable Vortex Step Method for fixed-wing airborne-wind-energy kites.
+
+Importing awevsm enables JAX's 64-bit mode (``jax_enable_x64``): every array the
+library creates is float64, which the implicit differentiation and the 1e-10 Γ residual
+rely on. Set it yourself before creating arrays if you import jax first; arrays created
+as float32 before the import stay float32.
+
+Data flow: geometry (``load_kite``, ``build_panels``) → vortex system → Γ solve →
+loads (``solve``) → stability / trim.
+"""
+
+import jax as _jax
+
+_jax.config.update("jax_enable_x64", True)
+
+from .aero import Result, solve  # noqa: E402
+from .errors import InputError  # noqa: E402
+from .geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
+from .kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
+from .solver import SolverOptions, Status  # noqa: E402
+from .state import State  # noqa: E402
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "InputError",
+    "Kite",
+    "Panels",
+    "Result",
+    "SolverOptions",
+    "State",
+    "Status",
+    "apply_overrides",
+    "build_panels",
+    "builtin_kites",
+    "load_kite",
+    "parse_kite",
+    "reference_values",
+    "solve",
+]

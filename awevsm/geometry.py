@@ -1,0 +1,328 @@
+"""Geometry: surfaces, kites, and their discretisation into lifting-line panels.
+
+Axes are AVL's geometry axes: x downstream (leading edge to trailing edge), y to the
+right wing, z up. Lengths in metres, angles in radians in the Python API (degrees in
+kite files).
+
+A :class:`Kite` is a pytree. Its *structure* (which surfaces, planform kinds, panel
+counts, spacing, airfoil names) is static metadata; its *parameters* (spans, chords,
+dihedral, sweep, twist, origins, explicit section coordinates) are arrays. The panel
+builder :func:`build_panels` is a pure function of that pytree, so every panel quantity
+is differentiable with respect to every parameter, and one compiled function serves all
+kites of the same structure.
+
+Panelling. Panel edges sit at stations ``t_k`` along the span, spaced ``"cosine"``
+(clustered at the ends; for a mirrored surface ``t_k = −cos(πk/N)`` over the whole
+span) or ``"linear"``. Panel-wise quantities (chord, twist, aerodynamic centre) are
+evaluated at the cosine midpoints ``t_{k+½}`` (Phillips & Snyder 2000), which makes the
+elliptic wing converge fast. Sections are streamwise (chords along x); twist rotates the
+chord about the leading edge, nose up positive, as in AVL.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .errors import InputError
+from .polars import PolarSet
+
+__all__ = ["SurfaceSpec", "KiteSpec", "Kite", "Panels", "build_panels", "reference_values"]
+
+PLANFORMS = ("elliptic", "rectangular", "tapered")
+_EPS2 = 1e-30
+
+
+def _norm(v, axis=-1, keepdims=False):
+    return jnp.sqrt(jnp.sum(v * v, axis=axis, keepdims=keepdims) + _EPS2)
+
+
+def _unit(v):
+    return v / _norm(v, keepdims=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class SurfaceSpec:
+    """Static description of one lifting surface (hashable).
+
+    ``kind`` is ``"parametric"`` (``planform`` set) or ``"explicit"`` (sections given,
+    ``section_s`` holds their static spanwise stations in [0, 1] along the full,
+    possibly mirrored, surface and ``section_src``/``section_flip`` map full sections
+    to the given ones). ``airfoils`` holds one name per (given) section, or one name for
+    a parametric surface. ``controls`` lists ``(control_name, gain)`` pairs; the gain is
+    +1/−1 per side for antisymmetric controls (ailerons).
+    """
+
+    name: str
+    kind: str
+    panels: int
+    spacing: str = "cosine"
+    mirror: bool = True
+    vertical: bool = False
+    planform: str | None = None
+    airfoils: tuple[str, ...] = ("thin",)
+    section_s: tuple[float, ...] = ()
+    section_src: tuple[int, ...] = ()
+    section_flip: tuple[bool, ...] = ()
+
+    # ---- static stations -------------------------------------------------------
+    def stations(self) -> tuple[np.ndarray, np.ndarray]:
+        """Edge stations (N+1,) and panel stations (N,) in the surface coordinate t.
+
+        Mirrored parametric surfaces use t ∈ [−1, 1]; everything else t ∈ [0, 1].
+        """
+        n = self.panels
+        k = np.arange(n + 1, dtype=float)
+        km = np.arange(n, dtype=float) + 0.5
+        if self.spacing == "cosine":
+            edge, mid = -np.cos(np.pi * k / n), -np.cos(np.pi * km / n)
+        else:
+            edge, mid = -1 + 2 * k / n, -1 + 2 * km / n
+        if not (self.kind == "parametric" and self.mirror):
+            edge, mid = (edge + 1) / 2, (mid + 1) / 2
+        return edge, mid
+
+
+@dataclasses.dataclass(frozen=True)
+class KiteSpec:
+    """Static structure of a kite: its name and surfaces (hashable)."""
+
+    name: str
+    surfaces: tuple[SurfaceSpec, ...]
+
+    @property
+    def n_panels(self) -> int:
+        return sum(s.panels for s in self.surfaces)
+
+    @property
+    def airfoil_names(self) -> tuple[str, ...]:
+        seen: list[str] = []
+        for s in self.surfaces:
+            for a in s.airfoils:
+                if a not in seen:
+                    seen.append(a)
+        return tuple(seen)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Kite:
+    """A kite: static structure, differentiable parameters, reference values, polars.
+
+    Attributes:
+        params: ``{surface_name: {parameter: array}}``. Parametric surfaces hold
+            ``span, root_chord, tip_chord, dihedral, sweep, twist, incidence`` (m, rad)
+            and ``origin`` (3,) [m], the root leading edge. Explicit surfaces hold
+            ``leading_edge`` (n, 3), ``chord`` (n,), ``twist`` (n,) of the given sections.
+        reference: any of ``area`` [m²], ``span`` [m], ``chord`` [m], ``point`` (3,) [m];
+            missing entries default from the first surface (projected area, span, mean
+            aerodynamic chord) and the origin.
+        polars: the stacked airfoil tables.
+        spec: the static structure.
+    """
+
+    params: dict
+    reference: dict
+    polars: PolarSet
+    spec: KiteSpec = dataclasses.field(metadata=dict(static=True))
+    source: str = dataclasses.field(default="", metadata=dict(static=True))
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    def replace(self, **params) -> Kite:
+        """A copy with parameters replaced, keys ``"surface.param"`` (SI, radians)."""
+        new = {k: dict(v) for k, v in self.params.items()}
+        ref = dict(self.reference)
+        for key, value in params.items():
+            surf, _, p = key.partition(".")
+            if surf == "reference":
+                ref[p] = jnp.asarray(value, dtype=float)
+                continue
+            if surf not in new or p not in new[surf]:
+                known = [f"{s}.{q}" for s, d in self.params.items() for q in d]
+                raise InputError(key, value, f"one of {known} or reference.*")
+            new[surf][p] = jnp.asarray(value, dtype=float)
+        return dataclasses.replace(self, params=new, reference=ref)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Panels:
+    """Lifting-line panels of a whole kite, concatenated over surfaces. Shapes (N, ...).
+
+    ``A → B`` is the bound vortex on the quarter-chord line; ``A_te``/``B_te`` the
+    trailing-edge points behind A and B (5-filament legs). ``ac`` is the aerodynamic
+    centre (quarter chord, panel station), ``x_hat, y_hat, z_hat`` the section frame
+    (chordwise LE→TE including twist, spanwise ⟂ x, normal), ``width`` the span of
+    the panel projected normal to x, ``chord`` the section chord, ``core`` the vortex
+    core radius length scale of the horseshoe (its chord).
+    """
+
+    A: jax.Array
+    B: jax.Array
+    A_te: jax.Array
+    B_te: jax.Array
+    ac: jax.Array
+    x_hat: jax.Array
+    y_hat: jax.Array
+    z_hat: jax.Array
+    chord: jax.Array
+    width: jax.Array
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    def control_points(self, model: str) -> jax.Array:
+        """Three-quarter chord (``"VSM"``) or quarter chord (``"LLT"``) points."""
+        if model == "LLT":
+            return self.ac
+        return self.ac + 0.5 * self.chord[:, None] * self.x_hat
+
+
+# ----------------------------------------------------------------------- builders
+
+
+def _parametric_sections(spec: SurfaceSpec, p: dict, t: np.ndarray):
+    """Leading edge (n,3), chord (n,), twist (n,), at stations t (static)."""
+    eta = np.abs(t)
+    sign = np.sign(t) if spec.mirror else np.ones_like(t)
+    half = p["span"] / 2 if spec.mirror else p["span"]
+    c_root = p["root_chord"]
+    if spec.planform == "elliptic":
+        chord = c_root * jnp.asarray(np.sqrt(np.clip(1 - eta**2, 0.0, None)))
+    elif spec.planform == "rectangular":
+        chord = c_root * jnp.ones_like(jnp.asarray(eta))
+    else:
+        chord = c_root + (p["tip_chord"] - c_root) * eta
+    s = eta * half  # spanwise distance, projected
+    x_qc = c_root / 4 + s * jnp.tan(p["sweep"])
+    x_le = x_qc - chord / 4
+    if spec.vertical:
+        y = jnp.zeros_like(s) - s * jnp.tan(p["dihedral"])
+        z = s
+    else:
+        y = sign * s
+        z = s * jnp.tan(p["dihedral"])
+    le = p["origin"] + jnp.stack([x_le, y, z], axis=-1)
+    twist = p["incidence"] + p["twist"] * eta
+    return le, chord, twist
+
+
+def _explicit_sections(spec: SurfaceSpec, p: dict, t: np.ndarray):
+    """Piecewise-linear interpolation between given sections, at stations t."""
+    s = np.asarray(spec.section_s)
+    src = np.asarray(spec.section_src)
+    flip = np.where(np.asarray(spec.section_flip), -1.0, 1.0)
+    le = p["leading_edge"][src] * jnp.asarray(np.stack([np.ones_like(flip), flip, np.ones_like(flip)], -1))
+    chord = p["chord"][src]
+    twist = p["twist"][src]
+    i = np.clip(np.searchsorted(s, t, side="right") - 1, 0, s.size - 2)
+    w = np.clip((t - s[i]) / (s[i + 1] - s[i]), 0.0, 1.0)
+
+    def lerp(v):
+        wv = w.reshape((-1,) + (1,) * (v.ndim - 1))
+        return (1 - wv) * v[i] + wv * v[i + 1]
+
+    return lerp(le), lerp(chord), lerp(twist)
+
+
+def _surface_panels(spec: SurfaceSpec, p: dict):
+    edge_t, mid_t = spec.stations()
+    sections = _parametric_sections if spec.kind == "parametric" else _explicit_sections
+    le_e, c_e, th_e = sections(spec, p, edge_t)
+    le_m, c_m, th_m = sections(spec, p, mid_t)
+
+    ex = jnp.array([1.0, 0.0, 0.0])
+    # Spanwise direction of each panel, projected normal to x (streamwise sections).
+    span_vec = le_e[1:] - le_e[:-1]
+    span_vec = span_vec.at[:, 0].set(0.0)
+    width = _norm(span_vec)
+    y_hat = span_vec / width[:, None]
+    n_mid = jnp.cross(ex, y_hat)
+    # Edge normals: mean of the adjacent panels' normals (ends: their only panel).
+    n_pad = jnp.concatenate([n_mid[:1], n_mid, n_mid[-1:]], axis=0)
+    n_edge = _unit(n_pad[:-1] + n_pad[1:])
+
+    def chord_dir(theta, n):
+        return jnp.cos(theta)[:, None] * ex - jnp.sin(theta)[:, None] * n
+
+    cd_e = chord_dir(th_e, n_edge)
+    qc_e = le_e + 0.25 * c_e[:, None] * cd_e
+    te_e = le_e + c_e[:, None] * cd_e
+    x_hat = chord_dir(th_m, n_mid)
+    z_hat = jnp.sin(th_m)[:, None] * ex + jnp.cos(th_m)[:, None] * n_mid
+    ac = le_m + 0.25 * c_m[:, None] * x_hat
+    return dict(
+        A=qc_e[:-1], B=qc_e[1:], A_te=te_e[:-1], B_te=te_e[1:], ac=ac,
+        x_hat=x_hat, y_hat=y_hat, z_hat=z_hat, chord=c_m, width=width,
+    )  # fmt: skip
+
+
+def build_panels(kite: Kite) -> Panels:
+    """Discretise every surface of ``kite`` and concatenate the panels.
+
+    Pure and jittable; differentiable in all of ``kite.params``.
+    """
+    parts = [_surface_panels(s, kite.params[s.name]) for s in kite.spec.surfaces]
+    return Panels(**{k: jnp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
+
+
+def surface_slices(spec: KiteSpec) -> dict[str, slice]:
+    """Panel index range of each surface in :func:`build_panels`' ordering."""
+    out, i = {}, 0
+    for s in spec.surfaces:
+        out[s.name] = slice(i, i + s.panels)
+        i += s.panels
+    return out
+
+
+def airfoil_index(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) airfoil index of each panel into ``spec.airfoil_names``.
+
+    For explicit surfaces with several airfoils the panel takes the airfoil of the
+    section at the inboard side of its interval (blending is added by the polars work).
+    """
+    names = spec.airfoil_names
+    idx: list[int] = []
+    for s in spec.surfaces:
+        if s.kind == "parametric" or len(set(s.airfoils)) == 1:
+            idx += [names.index(s.airfoils[0])] * s.panels
+        else:
+            _, mid = s.stations()
+            sec = np.clip(np.searchsorted(np.asarray(s.section_s), mid, side="right") - 1, 0, None)
+            src = np.asarray(s.section_src)
+            idx += [names.index(s.airfoils[src[j]]) for j in sec]
+    return np.asarray(idx, dtype=int)
+
+
+def reference_values(kite: Kite, panels: Panels | None = None) -> dict[str, Any]:
+    """Reference area, span, chord and moment point, with defaults filled in.
+
+    Defaults come from the first surface: projected area Σ c·w, span (extent of the
+    panel edges normal to x), mean aerodynamic chord Σ c²w / Σ cw; the point is the
+    origin.
+    """
+    ref = dict(kite.reference)
+    missing = {"area", "span", "chord"} - set(ref)
+    if missing:
+        panels = build_panels(kite) if panels is None else panels
+        sl = surface_slices(kite.spec)[kite.spec.surfaces[0].name]
+        c, w = panels.chord[sl], panels.width[sl]
+        if "area" not in ref:
+            ref["area"] = jnp.sum(c * w)
+        if "chord" not in ref:
+            ref["chord"] = jnp.sum(c * c * w) / jnp.sum(c * w)
+        if "span" not in ref:
+            pts = jnp.concatenate([panels.A[sl], panels.B[sl]], axis=0)
+            axis = 2 if kite.spec.surfaces[0].vertical else 1
+            ref["span"] = jnp.max(pts[:, axis]) - jnp.min(pts[:, axis])
+    if "point" not in ref:
+        ref["point"] = jnp.zeros(3)
+    return ref

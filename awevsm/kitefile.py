@@ -1,0 +1,306 @@
+"""Kite files (TOML, read with :mod:`tomllib`) and the built-in kites.
+
+The format is documented in ``docs/kite-format.md``. Units are SI; angles are in
+degrees in files (``*_deg`` keys) and radians in the Python API. Unknown keys, wrong
+types and values out of range raise :class:`~awevsm.errors.InputError` naming the field.
+The file is only read, never written.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from .errors import InputError
+from .geometry import PLANFORMS, Kite, KiteSpec, SurfaceSpec
+from .polars import PolarSet, load_airfoil
+
+__all__ = ["load_kite", "parse_kite", "builtin_kites", "apply_overrides"]
+
+_TOP_KEYS = {"name", "description", "notes", "reference", "surfaces"}
+_REF_KEYS = {"area", "span", "chord", "point"}
+_COMMON = {"name", "panels", "spacing", "mirror", "airfoil", "vertical"}
+_PARAM_KEYS = _COMMON | {
+    "planform", "span", "root_chord", "tip_chord", "dihedral_deg", "sweep_deg",
+    "twist_deg", "incidence_deg", "origin",
+}  # fmt: skip
+_EXPL_KEYS = _COMMON | {"sections"}
+_SECTION_KEYS = {"leading_edge", "chord", "twist_deg", "airfoil"}
+
+
+def builtin_kites() -> list[str]:
+    """Names of the kites shipped with awevsm."""
+    d = resources.files("awevsm.kites")
+    return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
+
+
+def _check_keys(table: dict, allowed: set, where: str, src: str):
+    for k in table:
+        if k not in allowed:
+            raise InputError(f"{where}{k}", table[k], f"a known key: {sorted(allowed)}", src)
+
+
+def _number(table, key, where, src, default=None, lo=None, hi=None, lo_open=False, hi_open=False):
+    if key not in table:
+        if default is None:
+            raise InputError(f"{where}{key}", None, "a value (required)", src)
+        return float(default)
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(f"{where}{key}", v, "a number", src)
+    v = float(v)
+    rng = f"{'(' if lo_open else '['}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}{')' if hi_open else ']'}"
+    if not math.isfinite(v):
+        raise InputError(f"{where}{key}", v, f"a finite number in {rng}", src)
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise InputError(f"{where}{key}", v, f"a number in {rng}", src)
+    if hi is not None and (v > hi or (hi_open and v == hi)):
+        raise InputError(f"{where}{key}", v, f"a number in {rng}", src)
+    return v
+
+
+def _vector(table, key, where, src, default=None):
+    if key not in table:
+        if default is None:
+            raise InputError(f"{where}{key}", None, "three numbers [x, y, z] (required)", src)
+        return np.asarray(default, float)
+    v = table[key]
+    if (
+        not isinstance(v, list)
+        or len(v) != 3
+        or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+        or not all(math.isfinite(float(x)) for x in v)
+    ):
+        raise InputError(f"{where}{key}", v, "three finite numbers [x, y, z] in m", src)
+    return np.asarray(v, float)
+
+
+def _choice(table, key, where, src, choices, default):
+    v = table.get(key, default)
+    if v not in choices:
+        raise InputError(f"{where}{key}", v, f"one of {list(choices)}", src)
+    return v
+
+
+def _boolean(table, key, where, src, default):
+    v = table.get(key, default)
+    if not isinstance(v, bool):
+        raise InputError(f"{where}{key}", v, "true or false", src)
+    return v
+
+
+def _panels(table, where, src):
+    v = table.get("panels", None)
+    if v is None:
+        raise InputError(f"{where}panels", None, "an integer ≥ 1 (required)", src)
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1 or v > 2000:
+        raise InputError(f"{where}panels", v, "an integer in [1, 2000]", src)
+    return v
+
+
+def _string(table, key, where, src, default):
+    v = table.get(key, default)
+    if not isinstance(v, str) or not v:
+        raise InputError(f"{where}{key}", v, "a non-empty string", src)
+    return v
+
+
+def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
+    where = f"surfaces[{i}]."
+    if not isinstance(s, dict):
+        raise InputError(f"surfaces[{i}]", s, "a table", src)
+    explicit = "sections" in s
+    _check_keys(s, _EXPL_KEYS if explicit else _PARAM_KEYS, where, src)
+    name = _string(s, "name", where, src, f"surface{i}")
+    panels = _panels(s, where, src)
+    spacing = _choice(s, "spacing", where, src, ("cosine", "linear"), "cosine")
+    vertical = _boolean(s, "vertical", where, src, False)
+    mirror = _boolean(s, "mirror", where, src, not vertical)
+    airfoil = _string(s, "airfoil", where, src, "thin")
+
+    def resolve(a, field):
+        if a not in tables:
+            tables[a] = load_airfoil(a, base, field=field)
+        return a
+
+    if not explicit:
+        if "planform" not in s:
+            raise InputError(
+                f"{where}planform", None, f"one of {list(PLANFORMS)} or [[surfaces.sections]]", src
+            )
+        planform = _choice(s, "planform", where, src, PLANFORMS, None)
+        if vertical and mirror:
+            raise InputError(f"{where}mirror", True, "false for a vertical surface", src)
+        span = _number(s, "span", where, src, lo=0.0, lo_open=True)
+        root = _number(s, "root_chord", where, src, lo=0.0, lo_open=True)
+        if planform == "tapered":
+            tip = _number(s, "tip_chord", where, src, lo=0.0)
+        else:
+            if "tip_chord" in s:
+                raise InputError(
+                    f"{where}tip_chord",
+                    s["tip_chord"],
+                    f'absent for planform "{planform}" (use "tapered")',
+                    src,
+                )
+            tip = root if planform == "rectangular" else 0.0
+        dihedral = _number(s, "dihedral_deg", where, src, 0.0, -60.0, 60.0)
+        sweep = _number(s, "sweep_deg", where, src, 0.0, -70.0, 70.0)
+        twist = _number(s, "twist_deg", where, src, 0.0, -30.0, 30.0)
+        incidence = _number(s, "incidence_deg", where, src, 0.0, -30.0, 30.0)
+        origin = _vector(s, "origin", where, src, (0.0, 0.0, 0.0))
+        spec = SurfaceSpec(
+            name=name, kind="parametric", panels=panels, spacing=spacing, mirror=mirror,
+            vertical=vertical, planform=planform,
+            airfoils=(resolve(airfoil, f"{where}airfoil"),),
+        )  # fmt: skip
+        f = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
+        params = dict(
+            span=f(span), root_chord=f(root), tip_chord=f(tip), dihedral=f(np.deg2rad(dihedral)),
+            sweep=f(np.deg2rad(sweep)), twist=f(np.deg2rad(twist)),
+            incidence=f(np.deg2rad(incidence)), origin=f(origin),
+        )  # fmt: skip
+        return spec, params
+
+    secs = s["sections"]
+    if not isinstance(secs, list) or len(secs) < 2:
+        raise InputError(
+            f"{where}sections",
+            secs if not isinstance(secs, list) else len(secs),
+            "at least two [[surfaces.sections]]",
+            src,
+        )
+    le, chord, twist, foils = [], [], [], []
+    for j, sec in enumerate(secs):
+        w = f"{where}sections[{j}]."
+        if not isinstance(sec, dict):
+            raise InputError(f"{where}sections[{j}]", sec, "a table", src)
+        _check_keys(sec, _SECTION_KEYS, w, src)
+        le.append(_vector(sec, "leading_edge", w, src))
+        chord.append(_number(sec, "chord", w, src, lo=0.0, lo_open=True))
+        twist.append(np.deg2rad(_number(sec, "twist_deg", w, src, 0.0, -30.0, 30.0)))
+        foils.append(resolve(_string(sec, "airfoil", w, src, airfoil), f"{w}airfoil"))
+    le = np.asarray(le)
+    n = len(secs)
+    if mirror:
+        if np.any(le[:, 1] < -1e-12):
+            raise InputError(
+                f"{where}sections.leading_edge",
+                le[:, 1].tolist(),
+                "y ≥ 0 for every section of a mirrored surface",
+                src,
+            )
+        order = np.argsort(le[:, 1], kind="stable")
+        if not np.all(order == np.arange(n)):
+            raise InputError(
+                f"{where}sections.leading_edge",
+                le[:, 1].tolist(),
+                "sections ordered root to tip (y increasing)",
+                src,
+            )
+        start = 1 if abs(le[0, 1]) < 1e-12 else 0
+        src_idx = list(range(n - 1, start - 1, -1)) + list(range(n))
+        flip = [True] * (n - start) + [False] * n
+    else:
+        src_idx, flip = list(range(n)), [False] * n
+    full = le[src_idx] * np.where(np.asarray(flip)[:, None], [1, -1, 1], [1, 1, 1])
+    dist = np.linalg.norm(np.diff(full[:, 1:], axis=0), axis=1)
+    if np.any(dist <= 1e-9):
+        raise InputError(
+            f"{where}sections.leading_edge",
+            le.tolist(),
+            "sections at distinct spanwise (y, z) positions",
+            src,
+        )
+    s_full = np.concatenate([[0.0], np.cumsum(dist)]) / np.sum(dist)
+    spec = SurfaceSpec(
+        name=name, kind="explicit", panels=panels, spacing=spacing, mirror=mirror,
+        vertical=vertical, airfoils=tuple(foils), section_s=tuple(float(x) for x in s_full),
+        section_src=tuple(src_idx), section_flip=tuple(flip),
+    )  # fmt: skip
+    params = dict(leading_edge=jnp.asarray(le), chord=jnp.asarray(chord), twist=jnp.asarray(twist))
+    return spec, params
+
+
+def parse_kite(data: dict, source: str = "<dict>", base: Path | None = None) -> Kite:
+    """Build a :class:`Kite` from the parsed TOML table."""
+    _check_keys(data, _TOP_KEYS, "", source)
+    surfaces = data.get("surfaces")
+    if not isinstance(surfaces, list) or not surfaces:
+        raise InputError("surfaces", surfaces, "at least one [[surfaces]] table", source)
+    tables: dict = {}
+    specs, params = [], {}
+    for i, s in enumerate(surfaces):
+        spec, p = _parse_surface(s, i, source, base, tables)
+        if spec.name in params:
+            raise InputError(f"surfaces[{i}].name", spec.name, "a name not used by another surface", source)
+        specs.append(spec)
+        params[spec.name] = p
+    ref_in = data.get("reference", {})
+    if not isinstance(ref_in, dict):
+        raise InputError("reference", ref_in, "a table", source)
+    _check_keys(ref_in, _REF_KEYS, "reference.", source)
+    ref = {}
+    for k in ("area", "span", "chord"):
+        if k in ref_in:
+            ref[k] = jnp.asarray(_number(ref_in, k, "reference.", source, lo=0.0, lo_open=True))
+    if "point" in ref_in:
+        ref["point"] = jnp.asarray(_vector(ref_in, "point", "reference.", source))
+    name = data.get("name", Path(source).stem if source != "<dict>" else "kite")
+    if not isinstance(name, str):
+        raise InputError("name", name, "a string", source)
+    spec = KiteSpec(name=name, surfaces=tuple(specs))
+    polars = PolarSet.build([tables[a] for a in spec.airfoil_names])
+    return Kite(params=params, reference=ref, polars=polars, spec=spec, source=source)
+
+
+def load_kite(kite: str | Path) -> Kite:
+    """Load a kite by built-in name (see :func:`builtin_kites`) or from a TOML path."""
+    text, source, base = None, str(kite), None
+    p = Path(kite)
+    if p.suffix == ".toml" or p.is_file():
+        if not p.is_file():
+            raise InputError("kite", str(kite), "an existing .toml file or a built-in kite name", None)
+        text, base = p.read_text(), p.parent
+    else:
+        f = resources.files("awevsm.kites") / f"{kite}.toml"
+        if not f.is_file():
+            raise InputError("kite", str(kite), f"a .toml path or one of {builtin_kites()}", None)
+        text = f.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("TOML", str(exc), "a valid TOML document", source) from None
+    return parse_kite(data, source=source, base=base)
+
+
+_DEG_PARAMS = {
+    "dihedral_deg": "dihedral",
+    "sweep_deg": "sweep",
+    "twist_deg": "twist",
+    "incidence_deg": "incidence",
+}
+
+
+def apply_overrides(kite: Kite, overrides: list[str]) -> Kite:
+    """Apply ``surface.key=value`` overrides (file units: degrees for ``*_deg``)."""
+    kw = {}
+    for item in overrides:
+        key, eq, val = item.partition("=")
+        if not eq:
+            raise InputError("--set", item, "key=value, e.g. wing.dihedral_deg=5")
+        surf, _, p = key.strip().partition(".")
+        try:
+            value = [float(x) for x in val.strip("[] ").split(",")] if "," in val else float(val)
+        except ValueError:
+            raise InputError(f"--set {key}", val, "a number or comma list") from None
+        if p in _DEG_PARAMS:
+            value = np.deg2rad(value)
+            p = _DEG_PARAMS[p]
+        kw[f"{surf}.{p}"] = value
+    return kite.replace(**kw)

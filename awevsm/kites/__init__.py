@@ -1,0 +1,1 @@
+"""Built-in kite definitions (TOML files), addressed by name."""

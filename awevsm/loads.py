@@ -1,0 +1,64 @@
+"""Loads: section forces and moments, totals, and coefficients in AVL's conventions.
+
+Per panel i (as the reference VSM codes do):
+
+* inviscid force, Kutta–Joukowski with the velocity at the quarter-chord aerodynamic
+  centre (LLT-style induction there, which gives the induced drag):
+  ``F_i = ρ Γ_i U_ac,i × (B_i − A_i)``;
+* profile drag along the in-section relative wind at the aerodynamic centre,
+  ``D_i = ½ρ |U_cp⊥|² c_i w_i c_d(α_i)``, with α_i and |U_cp⊥| from the control point;
+* section pitching moment about ŷ_i, ``M_i = ½ρ |U_cp⊥|² c_i² w_i c_m(α_i)``.
+
+Moments are taken about the reference point. Coefficients:
+
+* CL, CD along the stability/wind axes: drag along V̂∞, lift along
+  ê_L = (−sin α, 0, cos α); CY along the body y axis (AVL's CYtot);
+* Cl, Cm, Cn about the standard body axes (x forward, y right, z down): positive Cl
+  right wing down, Cm nose up, Cn nose right; ``Cl_s, Cn_s`` are the stability-axis
+  roll and yaw moments (AVL's Cl'tot, Cn'tot).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+__all__ = ["panel_forces", "coefficients"]
+
+
+def _dot(a, b):
+    return jnp.sum(a * b, axis=-1)
+
+
+def panel_forces(panels, gamma, u_ac, u_cp, cd, cm, rho):
+    """Force (N,3) [N] on each panel and section moment (N,3) [N m] about its ac."""
+    l_vec = panels.B - panels.A
+    f_inv = rho * gamma[:, None] * jnp.cross(u_ac, l_vec)
+    ux = _dot(u_ac, panels.x_hat)
+    uz = _dot(u_ac, panels.z_hat)
+    u_perp = ux[:, None] * panels.x_hat + uz[:, None] * panels.z_hat
+    drag_dir = u_perp / jnp.sqrt(ux * ux + uz * uz + 1e-30)[:, None]
+    q_cp = 0.5 * rho * (_dot(u_cp, panels.x_hat) ** 2 + _dot(u_cp, panels.z_hat) ** 2)
+    area = panels.chord * panels.width
+    f_visc = (q_cp * area * cd)[:, None] * drag_dir
+    m_sec = (q_cp * area * panels.chord * cm)[:, None] * panels.y_hat
+    return f_inv + f_visc, m_sec
+
+
+def coefficients(force, moment, alpha, beta, q_inf, ref):
+    """Coefficients from the total force and moment (geometry axes, about ref point)."""
+    S, b, c = ref["area"], ref["span"], ref["chord"]
+    ca, sa = jnp.cos(alpha), jnp.sin(alpha)
+    cb, sb = jnp.cos(beta), jnp.sin(beta)
+    e_drag = jnp.stack([ca * cb, -sb, sa * cb])
+    e_lift = jnp.stack([-sa, 0.0 * sa, ca])
+    qS = q_inf * S
+    CD = jnp.dot(force, e_drag) / qS
+    CL = jnp.dot(force, e_lift) / qS
+    CY = force[1] / qS
+    Cl = -moment[0] / (qS * b)
+    Cm = moment[1] / (qS * c)
+    Cn = -moment[2] / (qS * b)
+    return dict(
+        CL=CL, CD=CD, CY=CY, Cl=Cl, Cm=Cm, Cn=Cn,
+        Cl_s=Cl * ca + Cn * sa, Cn_s=Cn * ca - Cl * sa,
+    )  # fmt: skip

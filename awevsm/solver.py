@@ -1,0 +1,212 @@
+"""The circulation solve: residual, damped Newton, fixed-point fallback, implicit AD.
+
+At control point j the relative velocity is ``U_j = V_j + Σ_i AIC[j,i] Γ_i`` and the
+effective angle ``α_j = atan2(U_j·ẑ_j, U_j·x̂_j)``. The residual (Kutta–Joukowski
+against the section polar, the seed's eq. 1, as in the Delft VSM) is
+
+    F_j(Γ) = Γ_j − ½ |U_j × ŷ_j|² / |V_j × ŷ_j| · c_j · (c_l(α_j) + Δc_l,j).
+
+Its Jacobian has the closed form ``J = I − G·AIC`` with the 3-vector
+``G_j = ∂(target_j)/∂U_j`` — O(N²) to build instead of N residual JVPs.
+
+Newton's step is damped by a backtracking line search on ‖F‖², evaluated for six step
+lengths at once (vectorised, no inner loop). When no step length decreases ‖F‖²
+(post-stall, negative-slope polars) a relaxed fixed-point step ``Γ ← Γ − ω F(Γ)`` is
+taken instead. The iteration stops when the scaled residual
+``‖F‖∞ / (V_max c_max)`` is at most ``tol`` or after ``max_iter`` iterations; the
+status is returned, never a silent NaN.
+
+The root is differentiated implicitly with a ``custom_jvp``:
+``dΓ = −J⁻¹ ∂F/∂θ·dθ`` with one LU factorisation of the closed-form J. The rule is
+linear in the tangents, so JAX transposes it for reverse mode: ``jax.jacfwd`` and
+``jax.grad`` both work, and the iterations are never unrolled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import jax.scipy.linalg as jsl
+import numpy as np
+
+from . import polars as _polars
+from .errors import InputError
+
+__all__ = ["SolverOptions", "Status", "residual", "jacobian", "solve_gamma"]
+
+
+@dataclasses.dataclass(frozen=True)
+class SolverOptions:
+    """Method and numerical options (static: changing one recompiles).
+
+    Attributes:
+        model: ``"VSM"`` (control points at 3/4 chord, 2-D self-term removed) or
+            ``"LLT"`` (control points on the quarter-chord bound vortex).
+        filaments: 3 or 5 filaments per horseshoe.
+        wake: ``"body"`` (trailing legs along geometry x, as AVL: the induction
+            matrix does not depend on α, β) or ``"freestream"`` (along V∞).
+        core: vortex core radius as a fraction of the panel chord.
+        tol: convergence tolerance on the scaled residual ‖F‖∞ / (V c).
+        max_iter: iteration limit.
+        relax: relaxation factor ω of the fixed-point fallback.
+    """
+
+    model: str = "VSM"
+    filaments: int = 5
+    wake: str = "freestream"
+    core: float = 1e-3
+    tol: float = 1e-12
+    max_iter: int = 60
+    relax: float = 0.1
+
+    def __post_init__(self):
+        if self.model not in ("VSM", "LLT"):
+            raise InputError("model", self.model, '"VSM" or "LLT"')
+        if self.filaments not in (3, 5):
+            raise InputError("filaments", self.filaments, "3 or 5")
+        if self.wake not in ("body", "freestream"):
+            raise InputError("wake", self.wake, '"body" or "freestream"')
+        if not (0.0 <= self.core < 1.0):
+            raise InputError("core", self.core, "0 ≤ core < 1 (fraction of chord)")
+        if not (0.0 < self.tol < 1e-2):
+            raise InputError("tol", self.tol, "0 < tol < 1e-2")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise InputError("max_iter", self.max_iter, "an integer ≥ 1")
+        if not (0.0 < self.relax <= 1.0):
+            raise InputError("relax", self.relax, "0 < relax ≤ 1")
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Status:
+    """Convergence status of a solve: flag, scaled residual ‖F‖∞/(V c), iterations."""
+
+    converged: jax.Array
+    residual: jax.Array
+    iterations: jax.Array
+
+
+@dataclasses.dataclass(frozen=True)
+class _Static:
+    """Hashable static data of the Γ problem (polar indices, options)."""
+
+    airfoil_index: tuple[int, ...]
+    options: SolverOptions
+
+    @property
+    def index(self) -> np.ndarray:
+        return np.asarray(self.airfoil_index, dtype=int)
+
+
+def _target(static: _Static, U, theta):
+    """Γ that the polar asks for at relative velocities U (N,3), its U-gradient, α."""
+    x_hat, z_hat, chord, v_perp = theta["x_hat"], theta["z_hat"], theta["chord"], theta["v_perp"]
+    ux = jnp.sum(U * x_hat, -1)
+    uz = jnp.sum(U * z_hat, -1)
+    alpha = jnp.arctan2(uz, ux)
+    cl_fn = lambda a: _polars.evaluate(theta["polars"], static.index, a)[0]  # noqa: E731
+    cl, dcl = jax.jvp(cl_fn, (alpha,), (jnp.ones_like(alpha),))
+    cl = cl + theta["delta_cl"]
+    u2 = ux * ux + uz * uz
+    k = chord / v_perp
+    target = 0.5 * k * u2 * cl
+    grad = k[:, None] * (
+        (ux * cl)[:, None] * x_hat
+        + (uz * cl)[:, None] * z_hat
+        + (0.5 * dcl)[:, None] * (ux[:, None] * z_hat - uz[:, None] * x_hat)
+    )
+    return target, grad, alpha
+
+
+def _velocity(gamma, theta):
+    return theta["v_cp"] + jnp.einsum("jik,i->jk", theta["aic"], gamma)
+
+
+def residual(static: _Static, gamma, theta):
+    """F(Γ) (N,)."""
+    target, _, _ = _target(static, _velocity(gamma, theta), theta)
+    return gamma - target
+
+
+def jacobian(static: _Static, gamma, theta):
+    """Closed-form ∂F/∂Γ = I − G·AIC (N, N)."""
+    _, grad, _ = _target(static, _velocity(gamma, theta), theta)
+    return jnp.eye(gamma.shape[0]) - jnp.einsum("jk,jik->ji", grad, theta["aic"])
+
+
+_STEPS = jnp.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
+
+
+def _scale(theta):
+    vmax = jnp.max(jnp.sqrt(jnp.sum(theta["v_cp"] ** 2, -1)))
+    return vmax * jnp.max(theta["chord"])
+
+
+def _newton(static: _Static, theta, gamma0):
+    opts = static.options
+    scale = _scale(theta)
+    F = lambda g: residual(static, g, theta)  # noqa: E731
+
+    def cond(carry):
+        g, f, k, done = carry
+        return jnp.logical_and(k < opts.max_iter, jnp.logical_not(done))
+
+    def body(carry):
+        g, f, k, _ = carry
+        J = jacobian(static, g, theta)
+        step = jnp.linalg.solve(J, -f)
+        cand = g[None, :] + _STEPS[:, None] * step[None, :]
+        fc = jax.vmap(F)(cand)
+        phi0 = jnp.sum(f * f)
+        phi = jnp.sum(fc * fc, axis=-1)
+        phi = jnp.where(jnp.isfinite(phi), phi, jnp.inf)
+        ok = phi <= (1.0 - 1e-4 * _STEPS) * phi0
+        first = jnp.argmax(ok)
+        any_ok = jnp.any(ok)
+        g_fp = g - opts.relax * f
+        g_new = jnp.where(any_ok, cand[first], g_fp)
+        f_new = jnp.where(any_ok, fc[first], F(g_fp))
+        res = jnp.max(jnp.abs(f_new)) / scale
+        done = jnp.logical_or(res <= opts.tol, jnp.logical_not(jnp.all(jnp.isfinite(f_new))))
+        return g_new, f_new, k + 1, done
+
+    f0 = F(gamma0)
+    done0 = jnp.max(jnp.abs(f0)) / scale <= opts.tol
+    g, f, k, _ = jax.lax.while_loop(cond, body, (gamma0, f0, jnp.asarray(0), done0))
+    res = jnp.max(jnp.abs(f)) / scale
+    conv = jnp.logical_and(res <= opts.tol, jnp.all(jnp.isfinite(g)))
+    # Floats only, so that the custom_jvp can give them plain zero tangents.
+    return g, jnp.stack([conv.astype(g.dtype), res, k.astype(g.dtype)])
+
+
+@partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _root(static: _Static, theta, gamma0):
+    return _newton(static, theta, gamma0)
+
+
+@_root.defjvp
+def _root_jvp(static, primals, tangents):
+    theta, gamma0 = primals
+    dtheta, _ = tangents
+    gamma, aux = _root(static, theta, gamma0)
+    _, dF = jax.jvp(lambda th: residual(static, gamma, th), (theta,), (dtheta,))
+    lu = jsl.lu_factor(jacobian(static, gamma, theta))
+    dgamma = -jsl.lu_solve(lu, dF)
+    return (gamma, aux), (dgamma, jnp.zeros_like(aux))
+
+
+def solve_gamma(static: _Static, theta: dict, gamma0=None):
+    """Solve F(Γ) = 0. Returns ``(gamma, Status)``; differentiable in ``theta``.
+
+    ``theta`` holds ``v_cp`` (N,3) local freestream at the control points, ``aic``
+    (N,N,3), ``x_hat``, ``z_hat`` (N,3), ``chord`` (N,), ``v_perp`` = |V_j × ŷ_j| (N,),
+    ``delta_cl`` (N,) and ``polars``.
+    """
+    if gamma0 is None:
+        gamma0 = jnp.zeros(theta["chord"].shape[0])
+    gamma, aux = _root(static, theta, jax.lax.stop_gradient(gamma0))
+    aux = jax.lax.stop_gradient(aux)
+    return gamma, Status(aux[0] > 0.5, aux[1], aux[2].astype(jnp.int32))
