@@ -15,7 +15,7 @@ import jax.numpy as jnp
 
 from . import polars as _polars
 from . import vortex
-from .geometry import Kite, Panels, airfoil_index, build_panels, reference_values
+from .geometry import Kite, Panels, airfoil_index, build_panels, edge_left, reference_values
 from .loads import coefficients, panel_forces
 from .solver import SolverOptions, Status, _Static, solve_gamma
 from .state import State
@@ -95,7 +95,7 @@ def prepare_theta(kite: Kite, state: State, options: SolverOptions, panels: Pane
     ref = reference_values(kite, panels)
     cp = panels.control_points(options.model)
     d = _wake_dir(state, options)
-    aic = vortex.induction_matrix(cp, panels, d, options.core, options.filaments)
+    aic = vortex.induction_matrix(cp, panels, d, options.core, options.filaments, edge_left(kite.spec))
     if options.model == "VSM":
         # The 2-D polar already holds the bound vortex's own 2-D downwash at 3/4 c.
         self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
@@ -121,7 +121,9 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Res
     cl = cl + theta["delta_cl"]
 
     d = _wake_dir(state, options)
-    aic_ac = vortex.induction_matrix(panels.ac, panels, d, options.core, options.filaments)
+    aic_ac = vortex.induction_matrix(
+        panels.ac, panels, d, options.core, options.filaments, edge_left(kite.spec)
+    )
     u_ac = _local_wind(panels.ac, state, ref) + jnp.einsum("jik,i->jk", aic_ac, gamma)
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)

@@ -160,8 +160,11 @@ class Panels:
     trailing-edge points behind A and B (5-filament legs). ``ac`` is the aerodynamic
     centre (quarter chord, panel station), ``x_hat, y_hat, z_hat`` the section frame
     (chordwise LE→TE including twist, spanwise ⟂ x, normal), ``width`` the span of
-    the panel projected normal to x, ``chord`` the section chord, ``core`` the vortex
-    core radius length scale of the horseshoe (its chord).
+    the panel projected normal to x, ``chord`` the section chord. ``edges`` and
+    ``edges_te`` (E, 3) are the panel edges (quarter chord and trailing edge) of every
+    surface, N_s + 1 per surface, shared by neighbouring horseshoes; ``edge_chord`` is
+    the mean chord of the panels that meet at an edge (the core length scale of the
+    trailing filaments shed there).
     """
 
     A: jax.Array
@@ -174,6 +177,9 @@ class Panels:
     z_hat: jax.Array
     chord: jax.Array
     width: jax.Array
+    edges: jax.Array
+    edges_te: jax.Array
+    edge_chord: jax.Array
 
     @property
     def n(self) -> int:
@@ -244,6 +250,8 @@ def _surface_panels(spec: SurfaceSpec, p: dict):
     span_vec = le_e[1:] - le_e[:-1]
     span_vec = span_vec.at[:, 0].set(0.0)
     width = _norm(span_vec)
+    c_pad = jnp.concatenate([c_m[:1], c_m, c_m[-1:]])
+    edge_chord = 0.5 * (c_pad[:-1] + c_pad[1:])
     y_hat = span_vec / width[:, None]
     n_mid = jnp.cross(ex, y_hat)
     # Edge normals: mean of the adjacent panels' normals (ends: their only panel).
@@ -262,6 +270,7 @@ def _surface_panels(spec: SurfaceSpec, p: dict):
     return dict(
         A=qc_e[:-1], B=qc_e[1:], A_te=te_e[:-1], B_te=te_e[1:], ac=ac,
         x_hat=x_hat, y_hat=y_hat, z_hat=z_hat, chord=c_m, width=width,
+        edges=qc_e, edges_te=te_e, edge_chord=edge_chord,
     )  # fmt: skip
 
 
@@ -272,6 +281,18 @@ def build_panels(kite: Kite) -> Panels:
     """
     parts = [_surface_panels(s, kite.params[s.name]) for s in kite.spec.surfaces]
     return Panels(**{k: jnp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
+
+
+def edge_left(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) index of each panel's left edge (A) in ``Panels.edges``.
+
+    Surfaces have N_s + 1 edges each; the right edge (B) is ``edge_left + 1``.
+    """
+    out, e = [], 0
+    for s in spec.surfaces:
+        out.append(e + np.arange(s.panels))
+        e += s.panels + 1
+    return np.concatenate(out)
 
 
 def surface_slices(spec: KiteSpec) -> dict[str, slice]:

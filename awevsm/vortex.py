@@ -1,8 +1,9 @@
 """Vortex system: Biot–Savart kernels, horseshoes and the induction matrix.
 
 Every kernel returns the velocity induced per unit circulation (Γ = 1) and is written
-for broadcasting: points of shape (M, 1, 3) against filaments of shape (1, N, 3) give
-(M, N, 3) with no Python loop.
+for broadcasting: points of shape (M, 1) against filaments of shape (1, N) give (M, N)
+with no Python loop. Kernels work on separate x, y, z components, which XLA fuses
+into one loop (about 3× faster here than stacked (…, 3) arrays with ``jnp.cross``).
 
 Core model (smooth, no branches). With ``r1 = P − A``, ``r2 = P − B``, ``r0 = B − A``
 and a core radius δ, a straight segment induces
@@ -15,77 +16,92 @@ along the unit vector d induces
 
     u = 1/4π · (d × r1) / (|d × r1|² + δ²) · (1 + d · r1/|r1|).
 
-Norms are "safe" (√(x + 10⁻³⁰)), so the velocity and its gradient stay finite, and
-zero, on a filament and at zero distance. δ is ``core × chord`` of the horseshoe's panel.
+Norms are "safe" (√(x + 10⁻³⁰)) and denominators carry 10⁻³⁰, so the velocity and
+its gradient stay finite (and zero) on a filament, at zero distance and for zero-length
+filaments (the tip edge of an elliptic wing). δ is ``core`` times the panel chord for
+bound vortices and times the edge chord for trailing filaments.
 
-Horseshoe (``filaments=3``): ∞ → A → B → ∞ with legs along the wake direction d.
-``filaments=5``: ∞ → A_te → A → B → B_te → ∞, the first/last legs bound to the
-trailing edge and the semi-infinite ones leaving from it.
+Horseshoe i (``filaments=5``): ∞ → A_te → A → B → B_te → ∞; with ``filaments=3``:
+∞ → A → B → ∞. Neighbouring horseshoes share their trailing filaments, so the
+trailing part is evaluated once per panel *edge* k, ``E_k`` = (edge → TE → ∞) for 5
+filaments or (edge → ∞) for 3, and ``AIC[:, i] = bound_i + E_{i+1} − E_i``.
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from .geometry import Panels
 
-__all__ = ["segment", "semi_infinite", "horseshoe", "induction_matrix", "induced_velocity"]
+__all__ = ["segment", "semi_infinite", "induction_matrix", "induced_velocity"]
 
-_FOUR_PI = 4.0 * jnp.pi
+_INV_FOUR_PI = 1.0 / (4.0 * np.pi)
 _EPS2 = 1e-30
 
 
-def _dot(a, b):
-    return jnp.sum(a * b, axis=-1)
+def segment(p, a, b, delta):
+    """Velocity components at p per unit Γ of the straight filament a → b (core δ).
+
+    ``p, a, b`` are 3-tuples of broadcastable arrays; returns a 3-tuple.
+    """
+    r1x, r1y, r1z = p[0] - a[0], p[1] - a[1], p[2] - a[2]
+    r2x, r2y, r2z = p[0] - b[0], p[1] - b[1], p[2] - b[2]
+    r0x, r0y, r0z = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    cx = r1y * r2z - r1z * r2y
+    cy = r1z * r2x - r1x * r2z
+    cz = r1x * r2y - r1y * r2x
+    n1 = jnp.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _EPS2)
+    n2 = jnp.sqrt(r2x * r2x + r2y * r2y + r2z * r2z + _EPS2)
+    fac = r0x * (r1x / n1 - r2x / n2) + r0y * (r1y / n1 - r2y / n2) + r0z * (r1z / n1 - r2z / n2)
+    den = cx * cx + cy * cy + cz * cz + delta * delta * (r0x * r0x + r0y * r0y + r0z * r0z) + _EPS2
+    k = fac * _INV_FOUR_PI / den
+    return cx * k, cy * k, cz * k
 
 
-def _safe_norm(v):
-    return jnp.sqrt(_dot(v, v) + _EPS2)
+def semi_infinite(p, a, d, delta):
+    """Velocity components at p per unit Γ of the filament from a to ∞ along unit d."""
+    r1x, r1y, r1z = p[0] - a[0], p[1] - a[1], p[2] - a[2]
+    cx = d[1] * r1z - d[2] * r1y
+    cy = d[2] * r1x - d[0] * r1z
+    cz = d[0] * r1y - d[1] * r1x
+    n1 = jnp.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _EPS2)
+    fac = 1.0 + (d[0] * r1x + d[1] * r1y + d[2] * r1z) / n1
+    k = fac * _INV_FOUR_PI / (cx * cx + cy * cy + cz * cz + delta * delta + _EPS2)
+    return cx * k, cy * k, cz * k
 
 
-def segment(P, A, B, delta):
-    """Velocity at P per unit Γ of the straight filament A → B with core δ."""
-    r1, r2, r0 = P - A, P - B, B - A
-    cross = jnp.cross(r1, r2)
-    den = _dot(cross, cross) + (delta * delta) * _dot(r0, r0) + _EPS2
-    fac = _dot(r0, r1 / _safe_norm(r1)[..., None] - r2 / _safe_norm(r2)[..., None])
-    return cross * (fac / (_FOUR_PI * den))[..., None]
+def _split(x, axis):
+    """(…, 3) array → tuple of components, with a broadcasting axis inserted."""
+    return tuple(jnp.expand_dims(x[..., i], axis) for i in range(3))
 
 
-def semi_infinite(P, A, d, delta):
-    """Velocity at P per unit Γ of the filament from A to infinity along unit d."""
-    r1 = P - A
-    cross = jnp.cross(d, r1)
-    den = _dot(cross, cross) + delta * delta + _EPS2
-    fac = 1.0 + _dot(d, r1) / _safe_norm(r1)
-    return cross * (fac / (_FOUR_PI * den))[..., None]
+def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: int, left: np.ndarray):
+    """AIC[j, i, :]: velocity at ``points[j]`` per unit Γ on horseshoe i. (M, N, 3).
 
-
-def horseshoe(P, A, B, A_te, B_te, d, delta, filaments: int = 5):
-    """Velocity at P per unit Γ of the horseshoe(s) A → B (broadcasting)."""
-    if filaments == 3:
-        return segment(P, A, B, delta) + semi_infinite(P, B, d, delta) - semi_infinite(P, A, d, delta)
+    ``left`` is the static index of each panel's left edge (``geometry.edge_left``).
+    """
+    if filaments not in (3, 5):
+        raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
+    p = _split(points, 1)
+    a, b = _split(panels.A, 0), _split(panels.B, 0)
+    e, e_te = _split(panels.edges, 0), _split(panels.edges_te, 0)
+    d = tuple(wake_dir[i] for i in range(3))
+    d_bound = (core * panels.chord)[None, :]
+    d_edge = (core * panels.edge_chord)[None, :]
+    bound = segment(p, a, b, d_bound)
     if filaments == 5:
-        return (
-            segment(P, A, B, delta)
-            + segment(P, B, B_te, delta)
-            + semi_infinite(P, B_te, d, delta)
-            - semi_infinite(P, A_te, d, delta)
-            + segment(P, A_te, A, delta)
-        )
-    raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
+        leg = segment(p, e, e_te, d_edge)
+        semi = semi_infinite(p, e_te, d, d_edge)
+        trail = tuple(leg[i] + semi[i] for i in range(3))
+    else:
+        trail = semi_infinite(p, e, d, d_edge)
+    left = np.asarray(left)
+    out = [bound[i] + trail[i][:, left + 1] - trail[i][:, left] for i in range(3)]
+    return jnp.stack(out, axis=-1)
 
 
-def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: int = 5):
-    """AIC[j, i, :]: velocity at ``points[j]`` per unit Γ on horseshoe i. (M, N, 3)."""
-    P = points[:, None, :]
-    d = jnp.broadcast_to(wake_dir, (1, panels.n, 3))
-    delta = (core * panels.chord)[None, :]
-    e = lambda x: x[None, :, :]  # noqa: E731
-    return horseshoe(P, e(panels.A), e(panels.B), e(panels.A_te), e(panels.B_te), d, delta, filaments)
-
-
-def induced_velocity(points, panels: Panels, gamma, wake_dir, core: float, filaments: int = 5):
+def induced_velocity(points, panels: Panels, gamma, wake_dir, core: float, filaments: int, left: np.ndarray):
     """Velocity induced at arbitrary points (M, 3) by circulations ``gamma`` (N,)."""
-    aic = induction_matrix(jnp.atleast_2d(points), panels, wake_dir, core, filaments)
+    aic = induction_matrix(jnp.atleast_2d(points), panels, wake_dir, core, filaments, left)
     return jnp.einsum("mik,i->mk", aic, gamma)
