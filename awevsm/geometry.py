@@ -82,6 +82,8 @@ class SurfaceSpec:
             edge, mid = -np.cos(np.pi * k / n), -np.cos(np.pi * km / n)
         else:
             edge, mid = -1 + 2 * k / n, -1 + 2 * km / n
+        # Exactly antisymmetric stations, so mirrored kites are symmetric to rounding.
+        edge, mid = 0.5 * (edge - edge[::-1]), 0.5 * (mid - mid[::-1])
         if not (self.kind == "parametric" and self.mirror):
             edge, mid = (edge + 1) / 2, (mid + 1) / 2
         return edge, mid

@@ -287,18 +287,42 @@ _DEG_PARAMS = {
 }
 
 
+_FILE_NAMES = {
+    "dihedral": "dihedral_deg",
+    "sweep": "sweep_deg",
+    "twist": "twist_deg",
+    "incidence": "incidence_deg",
+}
+_POSITIVE = {"span", "root_chord", "chord"}
+
+
 def apply_overrides(kite: Kite, overrides: list[str]) -> Kite:
-    """Apply ``surface.key=value`` overrides (file units: degrees for ``*_deg``)."""
+    """Apply ``surface.key=value`` overrides given in file units (``*_deg`` in degrees).
+
+    Keys are the kite-file names, e.g. ``wing.dihedral_deg=5``, ``ht.origin=6,0,0.5``
+    or ``reference.area=12``. Values are checked (finite; spans and chords > 0).
+    """
+    known = [f"{sn}.{_FILE_NAMES.get(q, q)}" for sn, d in kite.params.items() for q in d]
+    known += [f"reference.{q}" for q in sorted(_REF_KEYS)]
     kw = {}
     for item in overrides:
         key, eq, val = item.partition("=")
+        key = key.strip()
         if not eq:
             raise InputError("--set", item, "key=value, e.g. wing.dihedral_deg=5")
-        surf, _, p = key.strip().partition(".")
+        if key not in known:
+            raise InputError("--set", key, f"one of {known}")
         try:
             value = [float(x) for x in val.strip("[] ").split(",")] if "," in val else float(val)
         except ValueError:
-            raise InputError(f"--set {key}", val, "a number or comma list") from None
+            raise InputError(f"--set {key}", val, "a number or a comma list of numbers") from None
+        if not np.all(np.isfinite(value)):
+            raise InputError(f"--set {key}", val, "finite numbers")
+        surf, _, p = key.partition(".")
+        if (p in _POSITIVE or (surf == "reference" and p in ("area", "span", "chord"))) and np.any(
+            np.asarray(value) <= 0
+        ):
+            raise InputError(f"--set {key}", val, "a value > 0")
         if p in _DEG_PARAMS:
             value = np.deg2rad(value)
             p = _DEG_PARAMS[p]

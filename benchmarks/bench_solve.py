@@ -1,0 +1,463 @@
+"""Timing benchmark of one VSM solve (``awevsm.solve``) and its ``jax.jacfwd``.
+
+Prints a Markdown table: for each panel count the first-call (trace + compile) time,
+the median time of one solve after compilation, the Newton iterations, the median time
+of the jitted ``jax.jacfwd`` of the six coefficients with respect to (α, β, p̂, q̂, r̂)
+and, measured in the same run, a naive jitted Newton prototype (BASELINE) that solves
+the same residual with the Jacobian from ``jax.jacfwd`` each step, no line search and a
+fixed 6 iterations. The project's targets are printed beside the numbers.
+
+Cases: a rectangular wing, span 20 m, chord 1 m, thin airfoil, V = 20 m/s. The
+20-panel row is the public reference case (α = 30°); the other rows are at α = 5°.
+Each timed call gets a different α (a fresh state), so no result can be reused.
+
+Usage::
+
+    python benchmarks/bench_solve.py [--panels 20,31,100,200] [--reps 50] [--write]
+                                     [--profile]
+
+``--write`` also writes the output to ``benchmarks/results/bench_solve.md``.
+``--profile`` adds a breakdown of one solve (geometry, induction matrices, Newton,
+loads) at 31 and 100 panels, from jitted prefixes of the solve pipeline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import jaxlib
+import numpy as np
+from jax import lax
+
+import awevsm  # enables float64 (before any array is created)
+from awevsm import polars as _polars
+from awevsm import vortex
+from awevsm.aero import _local_wind, _wake_dir, prepare_theta
+from awevsm.geometry import airfoil_index, build_panels, edge_left, reference_values
+from awevsm.loads import coefficients, panel_forces
+from awevsm.solver import _scale, _Static, residual, solve_gamma
+
+COEFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn")
+AIRSPEED, RHO = 20.0, 1.225
+REF_PANELS, REF_ALPHA_DEG, OTHER_ALPHA_DEG = 20, 30.0, 5.0
+D_ALPHA = 1e-4  # rad, α step between timed calls
+BASELINE_ITERS = 6
+
+# Targets of the project and the public reference (20-panel case, authors' machines).
+T_SOLVE_MS = {31: 0.15, 100: 1.0}
+T_JAC_RATIO = 3.0
+T_FIRST_S = 3.0
+PUBLIC_REF_MS = {"Julia VSM": 0.42, "Python VSM": 32.0}
+
+OPTIONS = awevsm.SolverOptions(model="VSM")
+
+
+def log(*a):
+    print(*a, file=sys.stderr, flush=True)
+
+
+# ----------------------------------------------------------------------------- cases
+
+
+def make_kite(n: int) -> awevsm.Kite:
+    surface = {"name": "wing", "planform": "rectangular", "span": 20.0, "root_chord": 1.0}
+    return awevsm.parse_kite({"surfaces": [{**surface, "panels": n, "airfoil": "thin"}]})
+
+
+def make_state(alpha, beta=0.0, rates=None) -> awevsm.State:
+    """A State built from arrays directly (State.create validates on the Python side)."""
+    return awevsm.State(
+        alpha=jnp.asarray(alpha, dtype=float),
+        beta=jnp.asarray(beta, dtype=float),
+        airspeed=jnp.asarray(AIRSPEED),
+        rho=jnp.asarray(RHO),
+        rates=jnp.zeros(3) if rates is None else jnp.asarray(rates, dtype=float),
+        controls=jnp.zeros(0),
+    )
+
+
+def case_alpha(n: int) -> float:
+    return np.deg2rad(REF_ALPHA_DEG if n == REF_PANELS else OTHER_ALPHA_DEG)
+
+
+def timed(fn, args_list) -> np.ndarray:
+    """Wall time [s] of ``fn(*args)`` for each args tuple, blocking on the result."""
+    out = np.empty(len(args_list))
+    for i, args in enumerate(args_list):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        out[i] = time.perf_counter() - t0
+    return out
+
+
+# ------------------------------------------------------------------ awevsm functions
+
+
+def solve_fn(kite, state):
+    return awevsm.solve(kite, state, OPTIONS)
+
+
+def coefs_of_x(x, kite):
+    """The six coefficients as a function of x = (α, β, p̂, q̂, r̂)."""
+    r = awevsm.solve(kite, make_state(x[0], x[1], x[2:5]), OPTIONS)
+    return jnp.stack([getattr(r, c) for c in COEFS])
+
+
+jac_fn = jax.jit(jax.jacfwd(coefs_of_x))
+
+
+# ----------------------------------------------------------------------- baseline
+
+
+def _loads(kite, state, options, panels, ref, theta, static, gamma):
+    """Post-processing of awevsm.aero._solve: coefficients from Γ."""
+    u_cp = theta["v_cp"] + jnp.einsum("jik,i->jk", theta["aic"], gamma)
+    alpha_cp = jnp.arctan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
+    _, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp)
+    aic_ac = vortex.induction_matrix(
+        panels.ac, panels, _wake_dir(state, options), options.core, options.filaments, edge_left(kite.spec)
+    )
+    u_ac = _local_wind(panels.ac, state, ref) + jnp.einsum("jik,i->jk", aic_ac, gamma)
+    f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
+    force = jnp.sum(f, axis=0)
+    moment = jnp.sum(jnp.cross(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
+    q_inf = 0.5 * state.rho * state.airspeed**2
+    return coefficients(force, moment, state.alpha, state.beta, q_inf, ref)
+
+
+def _static(kite, options=OPTIONS) -> _Static:
+    return _Static(tuple(int(i) for i in airfoil_index(kite.spec)), options)
+
+
+def make_baseline(kite):
+    """Naive jitted Newton prototype: AIC rebuilt per call, J = jacfwd(residual) each
+    step, full steps (no line search), a fixed number of iterations; same loads."""
+    static = _static(kite)
+
+    @jax.jit
+    def baseline(kite, state):
+        panels, ref, theta = prepare_theta(kite, state, OPTIONS)
+        F = lambda g: residual(static, g, theta)  # noqa: E731
+
+        def step(_, g):
+            return g - jnp.linalg.solve(jax.jacfwd(F)(g), F(g))
+
+        gamma = lax.fori_loop(0, BASELINE_ITERS, step, jnp.zeros(panels.n))
+        coef = _loads(kite, state, OPTIONS, panels, ref, theta, static, gamma)
+        return {c: coef[c] for c in COEFS}, gamma
+
+    @jax.jit
+    def scaled_residual(kite, state, gamma):
+        _, _, theta = prepare_theta(kite, state, OPTIONS)
+        return jnp.max(jnp.abs(residual(static, gamma, theta))) / _scale(theta)
+
+    return baseline, scaled_residual
+
+
+# ---------------------------------------------------------------------- benchmark
+
+
+def bench_case(n: int, reps: int) -> dict:
+    kite = make_kite(n)
+    a0 = case_alpha(n)
+    alphas = a0 + D_ALPHA * np.arange(1, reps + 4)
+    states = [(kite, make_state(a)) for a in alphas]
+    xs = [(jnp.array([a, 0.0, 0.0, 0.0, 0.0]), kite) for a in alphas]
+    s0 = make_state(a0)
+
+    t0 = time.perf_counter()
+    r0 = jax.block_until_ready(solve_fn(kite, s0))
+    first = time.perf_counter() - t0
+    timed(solve_fn, states[-3:])  # warm-up
+    t_solve = np.median(timed(solve_fn, states[:reps]))
+
+    x0 = jnp.array([a0, 0.0, 0.0, 0.0, 0.0])
+    t0 = time.perf_counter()
+    jac0 = jax.block_until_ready(jac_fn(x0, kite))
+    first_jac = time.perf_counter() - t0
+    timed(jac_fn, xs[-3:])
+    t_jac = np.median(timed(jac_fn, xs[:reps]))
+
+    baseline, scaled_residual = make_baseline(kite)
+    t0 = time.perf_counter()
+    b0, g_b = jax.block_until_ready(baseline(kite, s0))
+    first_base = time.perf_counter() - t0
+    timed(baseline, states[-3:])
+    t_base = np.median(timed(baseline, states[:reps]))
+
+    return dict(
+        n=n, alpha_deg=float(np.rad2deg(a0)), first=first, solve=t_solve,
+        iters=int(r0.iterations), converged=bool(r0.converged), residual=float(r0.residual),
+        jac=t_jac, first_jac=first_jac, jac_finite=bool(np.all(np.isfinite(jac0))),
+        base=t_base, first_base=first_base,
+        base_residual=float(scaled_residual(kite, s0, g_b)),
+        dCL=abs(float(b0["CL"]) - float(r0.CL)), CL=float(r0.CL), CD=float(r0.CD),
+    )  # fmt: skip
+
+
+# ------------------------------------------------------------------------ profile
+
+
+def profile_case(n: int, reps: int) -> list[tuple[str, float, str]]:
+    """Cost of the stages of one solve, from jitted prefixes of the pipeline.
+
+    Each prefix returns its outputs (so they are materialised, as in the full solve);
+    a stage's cost is the difference of consecutive prefix medians, measured
+    interleaved (round-robin) so that machine drift hits all prefixes alike.
+    """
+    kite = make_kite(n)
+    o = OPTIONS
+    static = _static(kite)
+    left = edge_left(kite.spec)
+
+    def p0(kite, s):
+        return s.alpha * 1.0
+
+    def p1(kite, s):
+        panels = build_panels(kite)
+        ref = reference_values(kite, panels)
+        cp = panels.control_points(o.model)
+        return panels, ref, cp, _local_wind(cp, s, ref)
+
+    def p2(kite, s):
+        return prepare_theta(kite, s, o)[2]
+
+    def p3(kite, s):
+        return solve_gamma(static, prepare_theta(kite, s, o)[2])
+
+    def p4(kite, s):
+        panels, ref, theta = prepare_theta(kite, s, o)
+        gamma, status = solve_gamma(static, theta)
+        aic_ac = vortex.induction_matrix(panels.ac, panels, _wake_dir(s, o), o.core, o.filaments, left)
+        return gamma, status, aic_ac
+
+    def p5(kite, s):
+        return solve_fn(kite, s)
+
+    prefixes = [jax.jit(f) for f in (p0, p1, p2, p3, p4)] + [p5]
+    alphas = np.deg2rad(OTHER_ALPHA_DEG) + D_ALPHA * np.arange(reps)
+    states = [make_state(a) for a in alphas]
+    for f in prefixes:
+        jax.block_until_ready(f(kite, states[0]))
+    t = np.empty((len(prefixes), reps))
+    for i, s in enumerate(states):
+        for j, f in enumerate(prefixes):
+            t[j, i] = timed(f, [(kite, s)])[0]
+    med = np.median(t, axis=1) * 1e3
+    iters = int(solve_fn(kite, states[0]).iterations)
+
+    # Isolated kernels, inputs materialised (no fusion with the geometry build).
+    panels = jax.jit(build_panels)(kite)
+    cp = panels.control_points(o.model)
+    d = jax.jit(lambda s: _wake_dir(s, o))(states[0])
+    aic = jax.jit(lambda pts, panels, d: vortex.induction_matrix(pts, panels, d, o.core, o.filaments, left))
+    ident = jax.jit(lambda pts, panels, d: pts * 1.0)
+    theta = jax.jit(lambda kite, s: prepare_theta(kite, s, o)[2])(kite, states[0])
+    newton = {
+        k: jax.jit(lambda th, k=k: solve_gamma(_static(kite, awevsm.SolverOptions(max_iter=k)), th)[0])
+        for k in (1, 3)
+    }
+    iso = {}
+    for name, f, args in (
+        ("aic", aic, (cp, panels, d)),
+        ("ident", ident, (cp, panels, d)),
+        ("newton1", newton[1], (theta,)),
+        ("newton3", newton[3], (theta,)),
+    ):
+        jax.block_until_ready(f(*args))
+        iso[name] = np.median(timed(f, [args] * reps)) * 1e3
+
+    total = med[5]
+    stages = [
+        ("dispatch (jit call with the solve's arguments, trivial body)", med[0], ""),
+        ("geometry: panels, reference values, control points, local wind", med[1] - med[0], ""),
+        ("induction matrix at the control points (+ VSM self-term)", med[2] - med[1],
+         f"isolated, geometry as input: {iso['aic'] - iso['ident']:.3f} ms"),
+        (f"Newton solve ({iters} iterations + initial residual)", med[3] - med[2],
+         f"isolated: {(iso['newton3'] - iso['newton1']) / 2:.3f} ms per iteration"),
+        ("induction matrix at the aerodynamic centres", med[4] - med[3],
+         f"isolated, geometry as input: {iso['aic'] - iso['ident']:.3f} ms"),
+        ("loads: polars, panel forces, coefficients, Result", med[5] - med[4], ""),
+    ]  # fmt: skip
+    return [(name, ms, ms / total, note) for name, ms, note in stages], total
+
+
+# ------------------------------------------------------------------------- output
+
+
+def machine_header(args) -> list[str]:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:
+        usable = os.cpu_count()
+    dev = jax.devices()[0]
+    return [
+        "# awevsm solve benchmark",
+        "",
+        f"- date: {datetime.datetime.now().astimezone().isoformat(timespec='seconds')}",
+        f"- jax {jax.__version__}, jaxlib {jaxlib.__version__}, device {dev.platform} "
+        f"({dev.device_kind}), x64 {jax.config.jax_enable_x64}",
+        f"- CPU: {cpu}; cores: {os.cpu_count()} ({usable} usable by this process)",
+        f"- python {platform.python_version()}, {platform.system()} {platform.release()}",
+        f"- command: `python benchmarks/bench_solve.py {' '.join(sys.argv[1:])}`",
+        f"- options: {OPTIONS}",
+        f"- case: rectangular wing, span 20 m, chord 1 m, thin airfoil, V = {AIRSPEED} m/s; "
+        f"α = {REF_ALPHA_DEG:g}° at {REF_PANELS} panels (public reference case), "
+        f"{OTHER_ALPHA_DEG:g}° otherwise; every timed call has a different α (+{D_ALPHA:g} rad per call)",
+        f"- {args.reps} timed calls per median, after 3 warm-up calls; times are wall clock "
+        "around `jax.block_until_ready`",
+    ]
+
+
+def fmt_table(rows) -> list[str]:
+    out = [
+        "| panels | α [°] | first call [s] | solve [ms] | iterations | jacfwd [ms] | jacfwd / solve "
+        "| BASELINE [ms] | speed-up vs BASELINE |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r['n']} | {r['alpha_deg']:g} | {r['first']:.2f} | {r['solve'] * 1e3:.3f} | {r['iters']} "
+            f"| {r['jac'] * 1e3:.3f} | {r['jac'] / r['solve']:.2f} | {r['base'] * 1e3:.3f} "
+            f"| {r['base'] / r['solve']:.2f}× |"
+        )
+    return out
+
+
+def fmt_targets(rows) -> list[str]:
+    by_n = {r["n"]: r for r in rows}
+    mark = lambda ok: "**met**" if ok else "**not met**"  # noqa: E731
+    out = ["| target | measured | status |", "|---|---:|---|"]
+    for n, lim in T_SOLVE_MS.items():
+        if n in by_n:
+            ms = by_n[n]["solve"] * 1e3
+            out.append(f"| one VSM solve ≤ {lim:g} ms at {n} panels | {ms:.3f} ms | {mark(ms <= lim)} |")
+        else:
+            out.append(f"| one VSM solve ≤ {lim:g} ms at {n} panels | not measured | – |")
+    for r in rows:
+        q = r["jac"] / r["solve"]
+        out.append(
+            f"| jacfwd ≤ {T_JAC_RATIO:g}× one solve, {r['n']} panels | {q:.2f}× | {mark(q <= T_JAC_RATIO)} |"
+        )
+    for r in rows:
+        out.append(
+            f"| first call ≤ {T_FIRST_S:g} s, {r['n']} panels | {r['first']:.2f} s | {mark(r['first'] <= T_FIRST_S)} |"
+        )
+    return out
+
+
+def fmt_public(rows) -> list[str]:
+    by_n = {r["n"]: r for r in rows}
+    here = f"{by_n[REF_PANELS]['solve'] * 1e3:.3f} ms" if REF_PANELS in by_n else "not measured"
+    refs = ", ".join(f"{k} {v:g} ms" for k, v in PUBLIC_REF_MS.items())
+    return [
+        f"Public reference, {REF_PANELS}-panel case (α = {REF_ALPHA_DEG:g}°): {refs}, measured by their "
+        f"authors on their machines (not this machine). awevsm here: {here}.",
+    ]
+
+
+def fmt_checks(rows) -> list[str]:
+    out = ["| panels | converged | residual ‖F‖∞/(Vc) | CL | CD | jacfwd finite | first jacfwd call [s] "
+           f"| BASELINE first call [s] | BASELINE residual ({BASELINE_ITERS} it.) | \\|ΔCL\\| vs BASELINE |",
+           "|---:|---|---:|---:|---:|---|---:|---:|---:|---:|"]  # fmt: skip
+    for r in rows:
+        out.append(
+            f"| {r['n']} | {r['converged']} | {r['residual']:.1e} | {r['CL']:.6f} | {r['CD']:.6f} "
+            f"| {r['jac_finite']} | {r['first_jac']:.2f} | {r['first_base']:.2f} | {r['base_residual']:.1e} "
+            f"| {r['dCL']:.1e} |"
+        )
+    return out
+
+
+def fmt_profile(n, stages, total) -> list[str]:
+    out = [
+        f"### {n} panels (one solve: {total:.3f} ms)",
+        "",
+        "| stage | ms | share | note |",
+        "|---|---:|---:|---|",
+    ]
+    for name, ms, share, note in stages:
+        out.append(f"| {name} | {ms:.3f} | {100 * share:.0f} % | {note} |")
+    return out + [""]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--panels", default="20,31,100,200", help="comma-separated panel counts")
+    ap.add_argument("--reps", type=int, default=50, help="timed calls per median (≥ 50 recommended)")
+    ap.add_argument("--write", action="store_true", help="write benchmarks/results/bench_solve.md")
+    ap.add_argument("--profile", action="store_true", help="add a stage breakdown at 31 and 100 panels")
+    args = ap.parse_args(argv)
+    panels = [int(p) for p in args.panels.split(",") if p.strip()]
+    if args.reps < 1 or not panels or min(panels) < 1:
+        ap.error("--reps and --panels must be positive")
+
+    jax.config.update("jax_enable_compilation_cache", False)  # first-call times are real compiles
+    jax.block_until_ready(jax.jit(lambda x: x + 1.0)(jnp.zeros(3)))  # backend start-up, not counted
+
+    t_start = time.perf_counter()
+    rows = []
+    for n in panels:
+        log(f"benchmarking {n} panels ...")
+        rows.append(bench_case(n, args.reps))
+
+    lines = machine_header(args) + [""]
+    lines += ["## Results", ""] + fmt_table(rows) + [""]
+    lines += [
+        "Columns: *first call* is the first `awevsm.solve` call for that panel count (tracing + "
+        "compilation + one solve); *solve* is the median of one jitted solve after compilation; "
+        "*jacfwd* is the median of `jax.jit(jax.jacfwd(f))` of (CL, CD, CY, Cl, Cm, Cn) with respect "
+        "to (α, β, p̂, q̂, r̂); *BASELINE* is the median of a naive jitted Newton prototype in this "
+        f"script (same residual, J = `jax.jacfwd(residual)` each step, no line search, a fixed "
+        f"{BASELINE_ITERS} iterations in `lax.fori_loop`, induction matrix rebuilt per call, same loads); "
+        "*speed-up* = BASELINE / solve.",
+        "",
+        "## Targets",
+        "",
+    ]
+    lines += fmt_targets(rows) + [""] + fmt_public(rows) + [""]
+    lines += ["## Checks", ""] + fmt_checks(rows) + [""]
+
+    if args.profile:
+        lines += [
+            "## Where the time of one solve goes",
+            "",
+            "Stage cost = difference of the medians of jitted prefixes of the solve pipeline (each "
+            "returns its outputs), timed interleaved; *isolated* = the kernel jitted alone on "
+            "materialised inputs, less the cost of a trivial jit with the same inputs.",
+            "",
+        ]
+        for n in (31, 100):
+            log(f"profiling {n} panels ...")
+            stages, total = profile_case(n, max(args.reps, 200))
+            lines += fmt_profile(n, stages, total)
+
+    lines.append(f"Total benchmark time: {time.perf_counter() - t_start:.0f} s.")
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    if args.write:
+        out = Path(__file__).resolve().parent / "results" / "bench_solve.md"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+        log(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+"""Shared helpers. Kites are built from dicts in the kite-file schema."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import awevsm  # noqa: E402  (enables float64 before any array is made)
+
+
+def wing(planform="rectangular", span=10.0, root_chord=1.0, panels=20, **kw):
+    """A one-surface kite from keyword arguments in file units (degrees)."""
+    s = {"name": "wing", "planform": planform, "span": span, "root_chord": root_chord, "panels": panels}
+    s.update(kw)
+    return awevsm.parse_kite({"surfaces": [s]})
+
+
+def thesis_states():
+    """Thesis §3.2: kite airspeed x-component 45 m/s, wind z-component −4 … −10 m/s."""
+    return [awevsm.State.from_velocity([45.0, 0.0, float(w)]) for w in range(4, 11)]
+
+
+@pytest.fixture(scope="session")
+def elliptic16():
+    return awevsm.load_kite("elliptic-ar16")
+
+
+def rel(a, b):
+    return float(np.abs(np.asarray(a) / np.asarray(b) - 1.0))

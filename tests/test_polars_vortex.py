@@ -1,0 +1,138 @@
+"""Polar interpolation and Biot–Savart kernels against closed forms."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import awevsm
+from awevsm import polars, vortex
+
+
+@pytest.fixture(scope="module")
+def naca2412():
+    t = polars.load_airfoil("naca2412")
+    return t, polars.PolarSet.build([t])
+
+
+def test_table_points_reproduced_exactly(naca2412):
+    t, ps = naca2412
+    cl, cd, cm = polars.evaluate(ps, np.zeros(t.alpha.size, int), jnp.asarray(t.alpha))
+    np.testing.assert_allclose(np.asarray(cl), t.cl, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(cd), t.cd, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(cm), t.cm, rtol=0, atol=1e-12)
+
+
+def test_interpolation_is_c1(naca2412):
+    # The derivative is continuous across every node (and across the table ends into
+    # the flat-plate extension, and at ±180°): one-sided AD slopes agree.
+    _, ps = naca2412
+    nodes = np.asarray(ps.alpha[0])
+    nodes = nodes[nodes < np.pi][1:]
+    f = lambda a: polars.evaluate(ps, np.zeros(a.shape[0], int), a)[0]  # noqa: E731
+    slope = jax.vmap(jax.grad(lambda a: f(a[None])[0]))
+    h = 1e-9
+    left, right = slope(jnp.asarray(nodes - h)), slope(jnp.asarray(nodes + h))
+    scale = np.max(np.abs(np.asarray(left)))
+    assert np.max(np.abs(np.asarray(left - right))) < 1e-5 * scale
+    # The slope is finite everywhere from -180° to 180° (no clamping, no kinks to ∞).
+    grid = jnp.linspace(-np.pi, np.pi, 2001)
+    s = slope(grid)
+    assert np.all(np.isfinite(np.asarray(s)))
+    assert abs(float(slope(jnp.array([np.deg2rad(2.0)]))[0]) - 6.0) < 1.0
+
+
+def test_extrapolation_reaches_flat_plate(naca2412):
+    _, ps = naca2412
+    a = jnp.deg2rad(jnp.array([-90.0, 45.0, 90.0, 135.0]))
+    cl, cd, _ = polars.evaluate(ps, np.zeros(4, int), a)
+    np.testing.assert_allclose(np.asarray(cl), np.sin(2 * np.asarray(a)), atol=1e-12)
+    assert float(cd[2]) > 1.9
+
+
+def test_xfoil_style_data_needs_its_reader():
+    with pytest.raises(awevsm.InputError, match="columns"):
+        polars.read_polar_csv("alpha,CL\n0,0\n1,0.1\n")
+
+
+def test_thin_airfoil_is_linear():
+    ps = polars.PolarSet.build(["thin"])
+    a = jnp.linspace(-0.5, 0.5, 11)
+    cl, cd, cm = polars.evaluate(ps, np.zeros(11, int), a)
+    np.testing.assert_allclose(np.asarray(cl), 2 * np.pi * np.asarray(a), rtol=1e-14)
+    assert float(jnp.max(jnp.abs(cd))) == 0.0 and float(jnp.max(jnp.abs(cm))) == 0.0
+
+
+def comp(v):
+    return tuple(jnp.asarray(v, float)[..., i] for i in range(3))
+
+
+def test_segment_long_filament_is_2d_vortex():
+    # A 2000 m filament seen from 1 m: u = Γ/(2πh), direction ê_Γ × r̂.
+    u = vortex.segment(comp([0.0, 0.0, 1.0]), comp([-1000.0, 0.0, 0.0]), comp([1000.0, 0.0, 0.0]), 0.0)
+    np.testing.assert_allclose(np.array(u), [0.0, -1 / (2 * np.pi), 0.0], rtol=1e-6, atol=1e-12)
+
+
+def test_semi_infinite_is_half_vortex_at_its_start():
+    u = vortex.semi_infinite(comp([0.0, 2.0, 0.0]), comp([0.0, 0.0, 0.0]), comp([1.0, 0.0, 0.0]), 0.0)
+    np.testing.assert_allclose(np.array(u), [0.0, 0.0, 1 / (4 * np.pi * 2.0)], rtol=1e-14)
+
+
+def test_kernels_regular_on_filament_and_at_zero_distance():
+    # On the filament, at its end points, and for a zero-length filament: finite zero
+    # velocity and finite gradients.
+    def speed(p, a, b):
+        u = vortex.segment(comp(p), comp(a), comp(b), 1e-3)
+        v = vortex.semi_infinite(comp(p), comp(a), comp([1.0, 0.0, 0.0]), 1e-3)
+        return sum(x**2 for x in u) + sum(x**2 for x in v)
+
+    for p, a, b in (
+        ([0.5, 0, 0], [0, 0, 0], [1, 0, 0]),
+        ([0.0, 0, 0], [0, 0, 0], [1, 0, 0]),
+        ([0.3, 0.2, 0], [0, 0, 0], [0, 0, 0]),
+        ([2.0, 0, 0], [0, 0, 0], [1, 0, 0]),
+    ):
+        args = [jnp.asarray(x, float) for x in (p, a, b)]
+        val = speed(*args)
+        grads = jax.grad(speed, argnums=(0, 1, 2))(*args)
+        assert np.isfinite(float(val))
+        assert all(np.all(np.isfinite(np.asarray(g))) for g in grads)
+
+
+def test_core_removes_singularity_smoothly():
+    # u(h) = Γ h /(2π(h² + δ²)) for a long filament: finite at h = 0, Biot–Savart far out.
+    delta = 0.1
+    hs = np.array([0.0, 0.05, 0.1, 1.0])
+    u = [vortex.segment(comp([0.0, 0.0, h]), comp([-1e4, 0, 0]), comp([1e4, 0, 0]), delta)[1] for h in hs]
+    np.testing.assert_allclose(
+        -np.array(u, float), hs / (2 * np.pi * (hs**2 + delta**2)), rtol=1e-6, atol=1e-12
+    )
+
+
+def test_induction_matrix_matches_direct_sum():
+    k = awevsm.parse_kite(
+        {
+            "surfaces": [
+                {
+                    "name": "w",
+                    "planform": "rectangular",
+                    "span": 4.0,
+                    "root_chord": 1.0,
+                    "panels": 3,
+                    "dihedral_deg": 10.0,
+                }
+            ]
+        }
+    )
+    p = awevsm.build_panels(k)
+    from awevsm.geometry import edge_left
+
+    P = jnp.array([[0.7, 0.3, 0.4]])
+    aic = vortex.induction_matrix(P, p, jnp.array([1.0, 0.0, 0.0]), 0.0, 5, edge_left(k.spec))
+    for i in range(3):
+        direct = np.zeros(3)
+        for a, b in ((p.A_te[i], p.A[i]), (p.A[i], p.B[i]), (p.B[i], p.B_te[i])):
+            direct += np.array(vortex.segment(comp(P[0]), comp(a), comp(b), 0.0))
+        direct += np.array(vortex.semi_infinite(comp(P[0]), comp(p.B_te[i]), comp([1.0, 0, 0]), 0.0))
+        direct -= np.array(vortex.semi_infinite(comp(P[0]), comp(p.A_te[i]), comp([1.0, 0, 0]), 0.0))
+        np.testing.assert_allclose(np.asarray(aic[0, i]), direct, rtol=1e-12, atol=1e-15)
