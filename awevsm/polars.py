@@ -240,7 +240,12 @@ def read_polar_csv(text_or_path, name: str | None = None, delta_deg: float = 0.0
 
 
 def _builtin_dir():
-    return resources.files("awevsm._polars")
+    # Installed: polars/ is the package awevsm._polars. From a source checkout that
+    # was not installed, fall back to the folder itself.
+    try:
+        return resources.files("awevsm._polars")
+    except ModuleNotFoundError:
+        return resources.files("awevsm").joinpath("..", "polars")
 
 
 def available_airfoils() -> list[str]:
