@@ -19,6 +19,7 @@ from .geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
 from .kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
 from .solver import SolverOptions, Status  # noqa: E402
 from .state import State  # noqa: E402
+from .stability import Derivatives, stability_derivatives  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -26,6 +27,7 @@ __all__ = [
     "InputError",
     "Kite",
     "Panels",
+    "Derivatives",
     "Result",
     "SolverOptions",
     "State",
@@ -37,4 +39,5 @@ __all__ = [
     "parse_kite",
     "reference_values",
     "solve",
+    "stability_derivatives",
 ]

@@ -12,10 +12,23 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from . import polars as _polars
 from . import vortex
-from .geometry import Kite, Panels, airfoil_index, build_panels, edge_left, reference_values
+from .errors import InputError
+from .geometry import (
+    Kite,
+    Panels,
+    airfoil_blend,
+    build_panels,
+    control_matrix,
+    edge_left,
+    edge_surface,
+    panel_surface,
+    polar_control_problems,
+    reference_values,
+)
 from .loads import coefficients, panel_forces
 from .solver import SolverOptions, Status, _Static, solve_gamma
 from .state import State
@@ -73,6 +86,16 @@ class Result:
         return {k: getattr(self, k) for k in ("CL", "CD", "CY", "Cl", "Cm", "Cn")}
 
 
+def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOptions, on_ac: bool = False):
+    """Induction matrix at one point per panel (control points or aerodynamic centres)."""
+    spec = kite.spec
+    return vortex.induction_matrix(
+        points, panels, _wake_dir(state, options), options.core, options.filaments, edge_left(spec),
+        point_surface=panel_surface(spec), panel_surface=panel_surface(spec),
+        edge_surface=edge_surface(spec), core_cross=options.core_cross, skip_own_bound=on_ac,
+    )  # fmt: skip
+
+
 def _wake_dir(state: State, options: SolverOptions):
     if options.wake == "body":
         return jnp.array([1.0, 0.0, 0.0])
@@ -84,9 +107,83 @@ def _local_wind(points, state: State, ref):
     return state.velocity[None, :] - jnp.cross(omega[None, :], points - ref["point"][None, :])
 
 
+def _control_vector(kite: Kite, state: State):
+    """``state.controls`` checked against the kite's controls; empty means all zero."""
+    names = kite.spec.control_names
+    u = jnp.asarray(state.controls, dtype=float)
+    if u.shape == (len(names),):
+        return u
+    if u.shape == (0,):
+        return jnp.zeros(len(names))
+    raise InputError(
+        "controls",
+        tuple(u.shape),
+        f"{len(names)} values in the kite's control order {list(names)}" if names else
+        "no control inputs (the kite has no [[controls]])",
+    )  # fmt: skip
+
+
+def _thin_flap(chord_fraction: np.ndarray):
+    """Thin-airfoil plain flap: (τ, k_m) with Δc_l = 2π τ δ and Δc_m,c/4 = k_m δ.
+
+    Hinge at x/c = 1 − E, cos θ_h = 2E − 1: τ = 1 − (θ_h − sin θ_h)/π and
+    k_m = −½ sin θ_h (1 − cos θ_h) (e.g. E = 0.25: τ = 0.609, k_m = −0.650).
+    """
+    th = np.arccos(2 * np.asarray(chord_fraction, float) - 1)
+    return 1 - (th - np.sin(th)) / np.pi, -0.5 * np.sin(th) * (1 - np.cos(th))
+
+
+def control_effects(kite: Kite, state: State):
+    """Per-panel effect of ``state.controls``: ``(Δc_l, Δc_m, δ)``, each (N,) or None.
+
+    ``model = "delta_cl"`` controls add their input (times the gain and coverage of
+    :func:`awevsm.geometry.control_matrix`) to the section c_l. ``model = "polar"``
+    controls set the flap deflection δ [rad] fed to the δ-polars; on thin airfoils
+    (which have no δ-polar) thin-airfoil flap theory gives Δc_l and Δc_m instead.
+    δ is None when the kite has no polar controls, Δc_m when no thin airfoil has one.
+    """
+    spec = kite.spec
+    n = spec.n_panels
+    u = _control_vector(kite, state)
+    dcl = jnp.zeros(n) + 0.0 * jnp.sum(state.controls)
+    if not spec.controls:
+        return dcl, None, None
+    B = control_matrix(spec)
+    polar = np.array([c.model == "polar" for c in spec.controls])
+    dcl = dcl + jnp.asarray(B * ~polar) @ u
+    if not polar.any():
+        return dcl, None, None
+    Bd = B * polar
+    problems = polar_control_problems(spec, kite.polars)
+    if problems:
+        c, foil = problems[0]
+        raise InputError(
+            f"controls[{c}].model", "polar",
+            f'"delta_cl", or airfoils with δ-polars (a delta_deg column) on its panels ({foil!r} has none)',
+        )  # fmt: skip
+    idx, w = airfoil_blend(spec)
+    thin = kite.polars.thin
+    delta = jnp.asarray(Bd) @ u
+    thin_w = (1 - w) * thin[idx[:, 0]] + w * thin[idx[:, 1]]
+    if not thin_w.any():
+        return dcl, None, delta
+    tau, k_m = _thin_flap([c.chord_fraction for c in spec.controls])
+    dcl = dcl + jnp.asarray(thin_w[:, None] * Bd * 2 * np.pi * tau[None, :]) @ u
+    dcm = jnp.asarray(thin_w[:, None] * Bd * k_m[None, :]) @ u
+    return dcl, dcm, delta
+
+
 def _delta_cl(kite: Kite, state: State, n: int):
-    # Control surfaces (ΔC_L offsets) are added with the control-surface work.
-    return jnp.zeros(n) + 0.0 * jnp.sum(state.controls)
+    """Δc_l per panel from the controls (see :func:`control_effects`)."""
+    return control_effects(kite, state)[0]
+
+
+def _static(kite: Kite, options: SolverOptions) -> _Static:
+    """The solver's static data: airfoil indices (pairs and weights when blended)."""
+    idx, w = airfoil_blend(kite.spec)
+    if np.all(idx[:, 0] == idx[:, 1]):
+        return _Static(tuple(int(i) for i in idx[:, 0]), options)
+    return _Static(tuple((int(a), int(b)) for a, b in idx), options, tuple(float(x) for x in w))
 
 
 def prepare_theta(kite: Kite, state: State, options: SolverOptions, panels: Panels | None = None):
@@ -94,36 +191,39 @@ def prepare_theta(kite: Kite, state: State, options: SolverOptions, panels: Pane
     panels = build_panels(kite) if panels is None else panels
     ref = reference_values(kite, panels)
     cp = panels.control_points(options.model)
-    d = _wake_dir(state, options)
-    aic = vortex.induction_matrix(cp, panels, d, options.core, options.filaments, edge_left(kite.spec))
+    aic = _aic(cp, kite, panels, state, options, on_ac=options.model == "LLT")
     if options.model == "VSM":
         # The 2-D polar already holds the bound vortex's own 2-D downwash at 3/4 c.
         self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
         aic = aic + jnp.eye(panels.n)[:, :, None] * self_2d[None, :, :]
     v_cp = _local_wind(cp, state, ref)
     v_perp = jnp.sqrt(jnp.sum(v_cp * panels.x_hat, -1) ** 2 + jnp.sum(v_cp * panels.z_hat, -1) ** 2 + 1e-30)
+    dcl, _, delta = control_effects(kite, state)
     theta = dict(
         v_cp=v_cp, aic=aic, x_hat=panels.x_hat, z_hat=panels.z_hat, chord=panels.chord,
-        v_perp=v_perp, delta_cl=_delta_cl(kite, state, panels.n), polars=kite.polars,
+        v_perp=v_perp, delta_cl=dcl, polars=kite.polars,
     )  # fmt: skip
+    if delta is not None:
+        theta["delta"] = delta
     return panels, ref, theta
 
 
 @partial(jax.jit, static_argnames=("options",))
 def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Result:
     panels, ref, theta = prepare_theta(kite, state, options)
-    static = _Static(tuple(int(i) for i in airfoil_index(kite.spec)), options)
+    static = _static(kite, options)
     gamma, status = solve_gamma(static, theta, gamma0)
 
     u_cp = theta["v_cp"] + jnp.einsum("jik,i->jk", theta["aic"], gamma)
     alpha_cp = jnp.arctan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
-    cl, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp)
+    cl, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, theta.get("delta"), static.weight)
     cl = cl + theta["delta_cl"]
+    _, dcm, _ = control_effects(kite, state)
+    if dcm is not None:
+        cm = cm + dcm
 
-    d = _wake_dir(state, options)
-    aic_ac = vortex.induction_matrix(
-        panels.ac, panels, d, options.core, options.filaments, edge_left(kite.spec)
-    )
+    # LLT: the control points are the aerodynamic centres (and no self-term was added).
+    aic_ac = _aic(panels.ac, kite, panels, state, options, on_ac=True) if options.model == "VSM" else theta["aic"]
     u_ac = _local_wind(panels.ac, state, ref) + jnp.einsum("jik,i->jk", aic_ac, gamma)
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)

@@ -31,7 +31,18 @@ import numpy as np
 from .errors import InputError
 from .polars import PolarSet
 
-__all__ = ["SurfaceSpec", "KiteSpec", "Kite", "Panels", "build_panels", "reference_values"]
+__all__ = [
+    "ControlSpec",
+    "SurfaceSpec",
+    "KiteSpec",
+    "Kite",
+    "Panels",
+    "airfoil_blend",
+    "build_panels",
+    "control_matrix",
+    "polar_control_problems",
+    "reference_values",
+]
 
 PLANFORMS = ("elliptic", "rectangular", "tapered")
 _EPS2 = 1e-30
@@ -53,8 +64,7 @@ class SurfaceSpec:
     ``section_s`` holds their static spanwise stations in [0, 1] along the full,
     possibly mirrored, surface and ``section_src``/``section_flip`` map full sections
     to the given ones). ``airfoils`` holds one name per (given) section, or one name for
-    a parametric surface. ``controls`` lists ``(control_name, gain)`` pairs; the gain is
-    +1/−1 per side for antisymmetric controls (ailerons).
+    a parametric surface. Control surfaces are listed in :attr:`KiteSpec.controls`.
     """
 
     name: str
@@ -89,12 +99,45 @@ class SurfaceSpec:
         return edge, mid
 
 
+CONTROL_KINDS = ("symmetric", "antisymmetric")
+CONTROL_MODELS = ("delta_cl", "polar")
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlSpec:
+    """Static description of one control surface (hashable); see ``docs/kite-format.md``.
+
+    ``surface`` names the lifting surface it acts on, ``span = (η0, η1)`` the part of
+    the semispan it covers (fraction from the root; the whole span of a surface that is
+    not mirrored). ``kind`` is ``"symmetric"`` (both sides alike: flaps, elevator,
+    rudder) or ``"antisymmetric"`` (ailerons: the right side gets +u, the left −u).
+    ``model`` says what the input u is: ``"delta_cl"`` a ΔC_L added to the section c_l,
+    ``"polar"`` a flap deflection δ [rad] fed to the δ-polars. ``chord_fraction`` is the
+    flap chord c_f/c (thin-airfoil flap theory; informational for tabulated δ-polars).
+    Sign conventions (AVL's): positive = trailing edge down on horizontal surfaces
+    (right side for ailerons), trailing edge left (toward −y) on vertical ones.
+    """
+
+    name: str
+    surface: str
+    kind: str = "symmetric"
+    span: tuple[float, float] = (0.0, 1.0)
+    chord_fraction: float = 0.25
+    model: str = "delta_cl"
+
+
 @dataclasses.dataclass(frozen=True)
 class KiteSpec:
-    """Static structure of a kite: its name and surfaces (hashable)."""
+    """Static structure of a kite: its name, surfaces and controls (hashable)."""
 
     name: str
     surfaces: tuple[SurfaceSpec, ...]
+    controls: tuple[ControlSpec, ...] = ()
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        """Control names in the order of ``State.controls``."""
+        return tuple(c.name for c in self.controls)
 
     @property
     def n_panels(self) -> int:
@@ -137,6 +180,11 @@ class Kite:
     def name(self) -> str:
         return self.spec.name
 
+    @property
+    def controls(self) -> tuple[str, ...]:
+        """Names of the kite's controls, in the order of ``State.controls``."""
+        return self.spec.control_names
+
     def replace(self, **params) -> Kite:
         """A copy with parameters replaced, keys ``"surface.param"`` (SI, radians)."""
         new = {k: dict(v) for k, v in self.params.items()}
@@ -165,8 +213,8 @@ class Panels:
     the panel projected normal to x, ``chord`` the section chord. ``edges`` and
     ``edges_te`` (E, 3) are the panel edges (quarter chord and trailing edge) of every
     surface, N_s + 1 per surface, shared by neighbouring horseshoes; ``edge_chord`` is
-    the mean chord of the panels that meet at an edge (the core length scale of the
-    trailing filaments shed there).
+    the mean chord and ``edge_width`` the mean width of the panels that meet at an edge
+    (the core length scales of the trailing filaments shed there).
     """
 
     A: jax.Array
@@ -182,6 +230,7 @@ class Panels:
     edges: jax.Array
     edges_te: jax.Array
     edge_chord: jax.Array
+    edge_width: jax.Array
 
     @property
     def n(self) -> int:
@@ -254,6 +303,8 @@ def _surface_panels(spec: SurfaceSpec, p: dict):
     width = _norm(span_vec)
     c_pad = jnp.concatenate([c_m[:1], c_m, c_m[-1:]])
     edge_chord = 0.5 * (c_pad[:-1] + c_pad[1:])
+    w_pad = jnp.concatenate([width[:1], width, width[-1:]])
+    edge_width = 0.5 * (w_pad[:-1] + w_pad[1:])
     y_hat = span_vec / width[:, None]
     n_mid = jnp.cross(ex, y_hat)
     # Edge normals: mean of the adjacent panels' normals (ends: their only panel).
@@ -268,11 +319,16 @@ def _surface_panels(spec: SurfaceSpec, p: dict):
     te_e = le_e + c_e[:, None] * cd_e
     x_hat = chord_dir(th_m, n_mid)
     z_hat = jnp.sin(th_m)[:, None] * ex + jnp.cos(th_m)[:, None] * n_mid
-    ac = le_m + 0.25 * c_m[:, None] * x_hat
+    # The aerodynamic centre lies on the panel's own bound vortex, at the fraction of
+    # the panel where its station sits: a panel that spans a dihedral kink (the root
+    # panel of an odd panel count) is straight from A to B, and a point off that line
+    # would see its own bound vortex.
+    frac = jnp.asarray((mid_t - edge_t[:-1]) / (edge_t[1:] - edge_t[:-1]))[:, None]
+    ac = (1 - frac) * qc_e[:-1] + frac * qc_e[1:]
     return dict(
         A=qc_e[:-1], B=qc_e[1:], A_te=te_e[:-1], B_te=te_e[1:], ac=ac,
         x_hat=x_hat, y_hat=y_hat, z_hat=z_hat, chord=c_m, width=width,
-        edges=qc_e, edges_te=te_e, edge_chord=edge_chord,
+        edges=qc_e, edges_te=te_e, edge_chord=edge_chord, edge_width=edge_width,
     )  # fmt: skip
 
 
@@ -297,6 +353,16 @@ def edge_left(spec: KiteSpec) -> np.ndarray:
     return np.concatenate(out)
 
 
+def panel_surface(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) surface number of each panel."""
+    return np.concatenate([np.full(s.panels, i) for i, s in enumerate(spec.surfaces)])
+
+
+def edge_surface(spec: KiteSpec) -> np.ndarray:
+    """Static (E,) surface number of each panel edge."""
+    return np.concatenate([np.full(s.panels + 1, i) for i, s in enumerate(spec.surfaces)])
+
+
 def surface_slices(spec: KiteSpec) -> dict[str, slice]:
     """Panel index range of each surface in :func:`build_panels`' ordering."""
     out, i = {}, 0
@@ -306,23 +372,105 @@ def surface_slices(spec: KiteSpec) -> dict[str, slice]:
     return out
 
 
-def airfoil_index(spec: KiteSpec) -> np.ndarray:
-    """Static (N,) airfoil index of each panel into ``spec.airfoil_names``.
+def airfoil_blend(spec: KiteSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Static spanwise airfoil blending: index pairs (N, 2) and weights (N,).
 
-    For explicit surfaces with several airfoils the panel takes the airfoil of the
-    section at the inboard side of its interval (blending is added by the polars work).
+    Panel i evaluates ``(1 − w_i) polar[index[i, 0]] + w_i polar[index[i, 1]]``, the
+    indices pointing into ``spec.airfoil_names``. On an explicit surface the pair is
+    the airfoils of the two sections around the panel's station and w its linear
+    position between them (by arc length, like chord and twist); a parametric surface
+    (one airfoil) and panels between two sections of the same airfoil get w = 0.
     """
     names = spec.airfoil_names
-    idx: list[int] = []
+    idx: list[tuple[int, int]] = []
+    wts: list[float] = []
     for s in spec.surfaces:
         if s.kind == "parametric" or len(set(s.airfoils)) == 1:
-            idx += [names.index(s.airfoils[0])] * s.panels
+            a = names.index(s.airfoils[0])
+            idx += [(a, a)] * s.panels
+            wts += [0.0] * s.panels
+            continue
+        _, mid = s.stations()
+        ss = np.asarray(s.section_s)
+        src = np.asarray(s.section_src)
+        sec = np.clip(np.searchsorted(ss, mid, side="right") - 1, 0, ss.size - 2)
+        w = np.clip((mid - ss[sec]) / (ss[sec + 1] - ss[sec]), 0.0, 1.0)
+        for j, wj in zip(sec, w, strict=True):
+            a, b = names.index(s.airfoils[src[j]]), names.index(s.airfoils[src[j + 1]])
+            idx.append((a, b))
+            wts.append(0.0 if a == b else float(wj))
+    return np.asarray(idx, dtype=int).reshape(-1, 2), np.asarray(wts, dtype=float)
+
+
+def airfoil_index(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) index of each panel's dominant airfoil (larger blend weight).
+
+    Kept for code that evaluates one airfoil per panel; the solver itself uses
+    :func:`airfoil_blend`.
+    """
+    idx, w = airfoil_blend(spec)
+    return np.where(w > 0.5, idx[:, 1], idx[:, 0])
+
+
+def _covered(lo: float, hi: float, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Length of [a, b] ∩ [lo, hi], elementwise."""
+    return np.clip(np.minimum(b, hi) - np.maximum(a, lo), 0.0, None)
+
+
+def control_matrix(spec: KiteSpec) -> np.ndarray:
+    """Static (N, C) effect of each control input on each panel, in the section frame.
+
+    Entry (i, c) is the gain g times the fraction of panel i's span covered by control
+    c (1 inside, 0 outside, in between for a panel cut by an edge of ``span``). The
+    section sees ``g·u``: ``g = +1`` on horizontal surfaces and on the right side of
+    an antisymmetric control, −1 on its left side, and −1 on vertical surfaces (the
+    section's positive c_l points to −y there, and a positive rudder, trailing edge
+    left, pushes the fin to +y).
+    """
+    n = spec.n_panels
+    out = np.zeros((n, len(spec.controls)))
+    sl = surface_slices(spec)
+    by_name = {s.name: s for s in spec.surfaces}
+    for c, ctl in enumerate(spec.controls):
+        s = by_name[ctl.surface]
+        edge, _ = s.stations()
+        eta0, eta1 = ctl.span
+        if s.mirror:
+            # Centred coordinate: −1 (left tip) … 0 (root) … 1 (right tip).
+            t = edge if s.kind == "parametric" else 2 * edge - 1
+            a, b = t[:-1], t[1:]
+            right = _covered(eta0, eta1, a, b)
+            left = _covered(-eta1, -eta0, a, b)
+            sign_left = -1.0 if ctl.kind == "antisymmetric" else 1.0
+            frac = (right + sign_left * left) / (b - a)
         else:
-            _, mid = s.stations()
-            sec = np.clip(np.searchsorted(np.asarray(s.section_s), mid, side="right") - 1, 0, None)
-            src = np.asarray(s.section_src)
-            idx += [names.index(s.airfoils[src[j]]) for j in sec]
-    return np.asarray(idx, dtype=int)
+            a, b = edge[:-1], edge[1:]
+            frac = _covered(eta0, eta1, a, b) / (b - a)
+        # Snap round-off slivers (a control edge on a panel edge) to exact 0 and ±1.
+        frac = np.where(np.abs(frac) < 1e-12, 0.0, frac)
+        frac = np.where(np.abs(np.abs(frac) - 1) < 1e-12, np.sign(frac), frac)
+        gain = -1.0 if s.vertical else 1.0
+        out[sl[s.name], c] = gain * frac
+    return out
+
+
+def polar_control_problems(spec: KiteSpec, polars: PolarSet) -> list[tuple[int, str]]:
+    """``(control number, airfoil name)`` for each ``model = "polar"`` control acting on
+    a panel whose airfoil has neither a δ-polar nor the thin-airfoil flap model."""
+    if not any(c.model == "polar" for c in spec.controls):
+        return []
+    B = control_matrix(spec)
+    idx, w = airfoil_blend(spec)
+    ok = polars.thin | polars.has_delta
+    bad_panel = ((1 - w) > 0) & ~ok[idx[:, 0]] | (w > 0) & ~ok[idx[:, 1]]
+    out = []
+    for c, ctl in enumerate(spec.controls):
+        hit = (B[:, c] != 0) & bad_panel
+        if ctl.model == "polar" and hit.any():
+            i = int(np.flatnonzero(hit)[0])
+            k = idx[i, 0] if not ok[idx[i, 0]] else idx[i, 1]
+            out.append((c, polars.names[k]))
+    return out
 
 
 def reference_values(kite: Kite, panels: Panels | None = None) -> dict[str, Any]:

@@ -8,6 +8,7 @@ The file is only read, never written.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from importlib import resources
@@ -17,12 +18,22 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import InputError
-from .geometry import PLANFORMS, Kite, KiteSpec, SurfaceSpec
-from .polars import PolarSet, load_airfoil
+from .geometry import (
+    CONTROL_KINDS,
+    CONTROL_MODELS,
+    PLANFORMS,
+    ControlSpec,
+    Kite,
+    KiteSpec,
+    SurfaceSpec,
+    polar_control_problems,
+)
+from .polars import THIN, AirfoilTable, PolarSet, load_airfoil
 
 __all__ = ["load_kite", "parse_kite", "builtin_kites", "apply_overrides"]
 
-_TOP_KEYS = {"name", "description", "notes", "reference", "surfaces"}
+_TOP_KEYS = {"name", "description", "notes", "reference", "surfaces", "controls"}
+_CONTROL_KEYS = {"name", "surface", "kind", "span", "chord_fraction", "model"}
 _REF_KEYS = {"area", "span", "chord", "point"}
 _COMMON = {"name", "panels", "spacing", "mirror", "airfoil", "vertical"}
 _PARAM_KEYS = _COMMON | {
@@ -227,13 +238,73 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
     return spec, params
 
 
-def parse_kite(data: dict, source: str = "<dict>", base: Path | None = None) -> Kite:
-    """Build a :class:`Kite` from the parsed TOML table."""
+def _parse_controls(data: dict, specs: list[SurfaceSpec], src: str) -> tuple[ControlSpec, ...]:
+    controls = data.get("controls", [])
+    if not isinstance(controls, list):
+        raise InputError("controls", controls, "an array of [[controls]] tables", src)
+    by_name = {s.name: s for s in specs}
+    out: list[ControlSpec] = []
+    for i, c in enumerate(controls):
+        where = f"controls[{i}]."
+        if not isinstance(c, dict):
+            raise InputError(f"controls[{i}]", c, "a table", src)
+        _check_keys(c, _CONTROL_KEYS, where, src)
+        if "name" not in c:
+            raise InputError(f"{where}name", None, "a non-empty string (required)", src)
+        name = _string(c, "name", where, src, None)
+        if name in (o.name for o in out):
+            raise InputError(f"{where}name", name, "a name not used by another control", src)
+        if "surface" not in c:
+            raise InputError(f"{where}surface", None, f"one of {list(by_name)} (required)", src)
+        surface = c["surface"]
+        if surface not in by_name:
+            raise InputError(f"{where}surface", surface, f"one of {list(by_name)}", src)
+        surf = by_name[surface]
+        kind = _choice(c, "kind", where, src, CONTROL_KINDS, "symmetric")
+        if kind == "antisymmetric" and not surf.mirror:
+            raise InputError(f"{where}kind", kind, f'"symmetric" (surface {surface!r} is not mirrored)', src)
+        span = c.get("span", [0.0, 1.0])
+        if (
+            not isinstance(span, list)
+            or len(span) != 2
+            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in span)
+            or not (0.0 <= float(span[0]) < float(span[1]) <= 1.0)
+        ):
+            raise InputError(f"{where}span", span, "[eta0, eta1] with 0 ≤ eta0 < eta1 ≤ 1", src)
+        chord_fraction = _number(c, "chord_fraction", where, src, 0.25, 0.0, 1.0, lo_open=True, hi_open=True)
+        model = _choice(c, "model", where, src, CONTROL_MODELS, "delta_cl")
+        out.append(
+            ControlSpec(
+                name=name,
+                surface=surface,
+                kind=kind,
+                span=(float(span[0]), float(span[1])),
+                chord_fraction=chord_fraction,
+                model=model,
+            )  # fmt: skip
+        )
+    return tuple(out)
+
+
+def parse_kite(
+    data: dict, source: str = "<dict>", base: Path | None = None, airfoils: dict | None = None
+) -> Kite:
+    """Build a :class:`Kite` from the parsed TOML table.
+
+    ``airfoils`` optionally maps airfoil names used in ``data`` to
+    :class:`~awevsm.polars.AirfoilTable` objects built in Python (e.g. with
+    :func:`~awevsm.polars.flap_table`); they take precedence over shipped polars and
+    files.
+    """
     _check_keys(data, _TOP_KEYS, "", source)
     surfaces = data.get("surfaces")
     if not isinstance(surfaces, list) or not surfaces:
         raise InputError("surfaces", surfaces, "at least one [[surfaces]] table", source)
     tables: dict = {}
+    for key, table in (airfoils or {}).items():
+        if table != THIN and not isinstance(table, AirfoilTable):
+            raise InputError(f"airfoils[{key!r}]", type(table).__name__, 'an AirfoilTable or "thin"', source)
+        tables[key] = table if table == THIN else dataclasses.replace(table, name=key)
     specs, params = [], {}
     for i, s in enumerate(surfaces):
         spec, p = _parse_surface(s, i, source, base, tables)
@@ -254,8 +325,17 @@ def parse_kite(data: dict, source: str = "<dict>", base: Path | None = None) -> 
     name = data.get("name", Path(source).stem if source != "<dict>" else "kite")
     if not isinstance(name, str):
         raise InputError("name", name, "a string", source)
-    spec = KiteSpec(name=name, surfaces=tuple(specs))
+    controls = _parse_controls(data, specs, source)
+    spec = KiteSpec(name=name, surfaces=tuple(specs), controls=controls)
     polars = PolarSet.build([tables[a] for a in spec.airfoil_names])
+    problems = polar_control_problems(spec, polars)
+    if problems:
+        c, foil = problems[0]
+        raise InputError(
+            f"controls[{c}].model", "polar",
+            f'"delta_cl", or airfoils with δ-polars (a delta_deg column) on its panels ({foil!r} has none)',
+            source,
+        )  # fmt: skip
     return Kite(params=params, reference=ref, polars=polars, spec=spec, source=source)
 
 

@@ -1,23 +1,31 @@
-"""Airfoil polars: section coefficients c_l, c_d, c_m as smooth functions of α.
+"""Airfoil polars: section coefficients c_l, c_d, c_m as smooth functions of (α, δ).
 
 Two kinds of airfoil exist:
 
 * ``"thin"`` – thin-airfoil theory, ``c_l = 2π α``, ``c_d = c_m = 0``, for every α
-  (the analytic reference used in validation).
-* tables read from CSV files (see ``docs/polars.md``): columns ``alpha_deg, cl, cd, cm``
-  and optionally ``delta_deg`` (flap deflection; only the ``δ = 0`` rows are used by the
-  solver core for now).
+  (the analytic reference used in validation). Thin airfoils have no δ-polars; a
+  ``model = "polar"`` control on a thin airfoil uses thin-airfoil flap theory instead
+  (``awevsm.aero``: ``Δc_l = 2π τ δ``, ``Δc_m = −½ sin θ_h (1 − cos θ_h) δ``).
+* tables: read from the project's CSV files (:func:`read_polar_csv`, columns
+  ``alpha_deg, cl, cd, cm`` and optionally ``delta_deg``, the flap deflection) or from
+  XFOIL/XFLR5 polar files (:func:`read_xfoil_polar`). See ``docs/polars.md``.
 
-Interpolation is a cubic Hermite spline whose node slopes are the second-order,
-non-uniform finite differences of the data (``numpy.gradient``). It passes through every
-table point exactly and is C¹ in α. Outside the measured range the table is extended, at
-load time, with flat-plate anchor points every 10° out to ±180° (``c_l = sin 2α``,
-``c_d = c_d0 + 2 sin²α``, ``c_m = −½ sinα |sinα|``); the spline through them is C¹ across
-the junction, and α is wrapped into [−π, π), so there is no clamping anywhere and the
-gradient never silently vanishes.
+Interpolation (``docs/polars.md``):
+
+* in α, each δ row is a cubic Hermite spline whose node slopes are the second-order,
+  non-uniform finite differences of the data (``numpy.gradient``). Outside the measured
+  range the row is extended, at load time, with flat-plate anchor points every 10° out
+  to ±180° (``c_l = sin 2α``, ``c_d = c_d0 + 2 sin²α``, ``c_m = −½ sinα |sinα|``) and α
+  is wrapped into [−π, π): no clamping anywhere, the gradient never silently vanishes;
+* in δ, a cubic Hermite across the rows, whose node slopes are the same finite
+  differences taken across the rows (at the evaluation α). The result reproduces every
+  table point (α_i, δ_j) exactly and is C¹ in (α, δ) jointly. Beyond the first and
+  last δ row the surface is extrapolated linearly in δ with the end slope (C¹, never
+  clamped).
 
 All airfoils used by a kite are stacked into one :class:`PolarSet` (padded tables), so
-the evaluation of every panel's polar is one vectorised gather, with no Python loop.
+the evaluation of every panel's polar is one vectorised gather, with no Python loop;
+a panel may blend two airfoils linearly (spanwise blending, ``weight``).
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -39,17 +48,28 @@ __all__ = [
     "PolarSet",
     "THIN",
     "available_airfoils",
+    "evaluate",
+    "flap_table",
     "load_airfoil",
     "read_polar_csv",
+    "read_xfoil_polar",
 ]
 
 THIN = "thin"
 _PAD = 1.0e3  # padding abscissa, far outside the wrapped range [-π, π)
+_DPAD = 1.0e3  # padding δ node, far outside any physical deflection [rad]
 
 
 @dataclasses.dataclass(frozen=True)
 class AirfoilTable:
-    """One airfoil's tabulated polar (numpy arrays, radians)."""
+    """One airfoil's tabulated polar (numpy arrays, radians).
+
+    ``alpha, cl, cd, cm`` are the row at flap deflection ``delta`` (rad, positive
+    trailing edge down; 0 for a plain polar). ``flapped`` holds the rows at the other
+    deflections, each an :class:`AirfoilTable` with its own ``delta`` and no
+    ``flapped`` of its own; together they form the δ-polar. Build one from single-δ
+    tables with :func:`flap_table`.
+    """
 
     name: str
     alpha: np.ndarray  # (M,) strictly increasing, rad
@@ -57,6 +77,8 @@ class AirfoilTable:
     cd: np.ndarray
     cm: np.ndarray
     source: str = ""
+    delta: float = 0.0
+    flapped: tuple = ()
 
     def __post_init__(self):
         a = np.asarray(self.alpha, dtype=float)
@@ -70,11 +92,55 @@ class AirfoilTable:
                 raise InputError(f"{self.name}.{field}", v.shape, f"shape {a.shape}")
             if not np.all(np.isfinite(v)):
                 raise InputError(f"{self.name}.{field}", "non-finite", "finite numbers")
+        if not np.isfinite(self.delta):
+            raise InputError(f"{self.name}.delta", self.delta, "a finite flap deflection")
+        deltas = [float(self.delta)]
+        for t in self.flapped:
+            if not isinstance(t, AirfoilTable) or t.flapped:
+                raise InputError(f"{self.name}.flapped", type(t).__name__, "single-δ AirfoilTables")
+            deltas.append(float(t.delta))
+        if len(set(deltas)) != len(deltas):
+            raise InputError(f"{self.name}.delta", sorted(np.rad2deg(deltas)), "distinct flap deflections")
+
+    def rows(self) -> tuple[AirfoilTable, ...]:
+        """All δ rows (this one and ``flapped``), sorted by δ."""
+        return tuple(sorted((self, *self.flapped), key=lambda t: t.delta))
+
+    @property
+    def deltas(self) -> np.ndarray:
+        """The flap deflections of the rows [rad], increasing."""
+        return np.array([t.delta for t in self.rows()])
+
+    @property
+    def has_delta(self) -> bool:
+        """True if the table holds more than one flap deflection (a δ-polar)."""
+        return bool(self.flapped)
+
+
+def flap_table(tables, name: str | None = None) -> AirfoilTable:
+    """Combine single-δ tables (each with its ``delta`` set) into one δ-polar.
+
+    One of them must be at δ = 0; it becomes the base row. Use it, for example, with
+    XFOIL polars run at several flap deflections:
+    ``flap_table([read_xfoil_polar(p, delta_deg=d) for d, p in files])``.
+    """
+    tables = list(tables)
+    zero = [t for t in tables if t.delta == 0.0]
+    if len(zero) != 1:
+        raise InputError(
+            "flap_table", [float(np.rad2deg(t.delta)) for t in tables], "exactly one row at δ = 0"
+        )
+    base = zero[0]
+    others = tuple(dataclasses.replace(t, flapped=()) for t in tables if t is not base)
+    return dataclasses.replace(base, name=name or base.name, flapped=others)
 
 
 def _extend_flat_plate(t: AirfoilTable) -> tuple[np.ndarray, ...]:
     """Table extended with flat-plate anchors to exactly [-π, π]."""
     a, cl, cd, cm = (np.asarray(x, float) for x in (t.alpha, t.cl, t.cd, t.cm))
+    if a[0] <= -np.pi or a[-1] >= np.pi:
+        keep = (a > -np.pi) & (a < np.pi)
+        a, cl, cd, cm = a[keep], cl[keep], cd[keep], cm[keep]
     cd0 = float(np.min(cd))
     step = np.deg2rad(10.0)
 
@@ -102,13 +168,29 @@ def _slopes(x: np.ndarray, y: np.ndarray, periodic: bool) -> np.ndarray:
     return m
 
 
+def _gradient_weights(x: np.ndarray) -> np.ndarray:
+    """(D, D) matrix W with ``W @ f = numpy.gradient(f, x)`` (second order)."""
+    n = x.size
+    if n == 1:
+        return np.zeros((1, 1))
+    eye = np.eye(n)
+    return np.stack([np.gradient(eye[:, k], x, edge_order=2 if n > 2 else 1) for k in range(n)], axis=1)
+
+
+_FIELDS = ("cl", "cd", "cm")
+
+
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class PolarSet:
-    """The airfoils of one kite, stacked and padded: arrays of shape (K, M).
+    """The airfoils of one kite, stacked and padded: arrays of shape (K, D, M).
 
-    ``alpha`` rows are increasing and padded with large abscissae. Evaluated by
-    :func:`evaluate`, which takes each panel's airfoil index and blend weight.
+    K airfoils, D flap-deflection rows (the most of any airfoil), M α points. ``alpha``
+    rows are increasing and padded with large abscissae; ``delta`` (K, D) holds each
+    airfoil's δ nodes [rad], padded with large values; ``wdelta`` (K, D, D) the
+    finite-difference weights of the δ slopes. ``n_delta`` and ``zero_row`` (static)
+    are each airfoil's row count and the index of its δ = 0 row. Evaluated by
+    :func:`evaluate`.
     """
 
     alpha: jax.Array
@@ -118,33 +200,62 @@ class PolarSet:
     dcl: jax.Array
     dcd: jax.Array
     dcm: jax.Array
+    delta: jax.Array
+    wdelta: jax.Array
     names: tuple[str, ...] = dataclasses.field(metadata=dict(static=True), default=())
+    n_delta: tuple[int, ...] = dataclasses.field(metadata=dict(static=True), default=())
+    zero_row: tuple[int, ...] = dataclasses.field(metadata=dict(static=True), default=())
 
     @property
     def thin(self) -> np.ndarray:
         return np.array([n == THIN for n in self.names], dtype=bool)
 
+    @property
+    def has_delta(self) -> np.ndarray:
+        """(K,) True where the airfoil has a δ-polar (more than one δ row)."""
+        return np.asarray(self.n_delta) > 1
+
     @staticmethod
     def build(tables: list[AirfoilTable | str]) -> PolarSet:
-        rows = []
+        airfoils = []  # per airfoil: list of (x, cl, cd, cm) rows, δ nodes, zero row
         for t in tables:
             if isinstance(t, str):  # thin airfoil: a dummy row, never evaluated
                 x = np.array([-np.pi, np.pi])
                 z = np.zeros(2)
-                rows.append((x, z, z, z))
-            else:
-                rows.append(_extend_flat_plate(t))
-        M = max(r[0].size for r in rows)
-        out = {k: np.zeros((len(rows), M)) for k in ("alpha", "cl", "cd", "cm", "dcl", "dcd", "dcm")}
-        for k, (x, cl, cd, cm) in enumerate(rows):
-            n = x.size
-            pad = _PAD + np.arange(M - n)
-            out["alpha"][k] = np.concatenate([x, pad])
-            for name, y in (("cl", cl), ("cd", cd), ("cm", cm)):
-                out[name][k] = np.concatenate([y, np.full(M - n, y[-1])])
-                out["d" + name][k] = np.concatenate([_slopes(x, y, True), np.zeros(M - n)])
+                airfoils.append(([(x, z, z, z)], np.zeros(1), 0))
+                continue
+            rows = t.rows()
+            deltas = np.array([r.delta for r in rows])
+            zero = np.flatnonzero(deltas == 0.0)
+            if zero.size != 1:
+                raise InputError(f"{t.name}: delta_deg", np.rad2deg(deltas).tolist(), "a row at δ = 0")
+            airfoils.append(([_extend_flat_plate(r) for r in rows], deltas, int(zero[0])))
+        K = len(airfoils)
+        D = max(len(a[0]) for a in airfoils)
+        M = max(r[0].size for a in airfoils for r in a[0])
+        out = {k: np.zeros((K, D, M)) for k in ("alpha", *_FIELDS, *("d" + f for f in _FIELDS))}
+        delta = np.zeros((K, D))
+        wdelta = np.zeros((K, D, D))
+        for k, (rows, deltas, _) in enumerate(airfoils):
+            n = len(rows)
+            for j in range(D):
+                x, *ys = rows[min(j, n - 1)]  # padded rows repeat the last one (finite)
+                m = x.size
+                out["alpha"][k, j] = np.concatenate([x, _PAD + np.arange(M - m)])
+                for name, y in zip(_FIELDS, ys, strict=True):
+                    out[name][k, j] = np.concatenate([y, np.full(M - m, y[-1])])
+                    out["d" + name][k, j] = np.concatenate([_slopes(x, y, True), np.zeros(M - m)])
+            delta[k] = np.concatenate([deltas, _DPAD + np.arange(D - n)])
+            wdelta[k, :n, :n] = _gradient_weights(deltas)
         names = tuple(t if isinstance(t, str) else t.name for t in tables)
-        return PolarSet(**{k: jnp.asarray(v) for k, v in out.items()}, names=names)
+        return PolarSet(
+            **{k: jnp.asarray(v) for k, v in out.items()},
+            delta=jnp.asarray(delta),
+            wdelta=jnp.asarray(wdelta),
+            names=names,
+            n_delta=tuple(len(a[0]) for a in airfoils),
+            zero_row=tuple(a[2] for a in airfoils),
+        )
 
 
 def _hermite(x, xt, yt, mt):
@@ -162,80 +273,225 @@ def _hermite(x, xt, yt, mt):
     )
 
 
-def evaluate(polars: PolarSet, index: np.ndarray, alpha: jax.Array):
+def _hermite_delta(d, nodes, n, W, f):
+    """Cubic Hermite in δ through the row values f (D,) at the nodes, FD slopes W @ f.
+
+    Linear extrapolation with the end slopes outside [nodes[0], nodes[n−1]]; for a
+    single row (n = 1) the value does not depend on δ.
+    """
+    m = W @ f
+    j = jnp.clip(jnp.searchsorted(nodes, d, side="right") - 1, 0, jnp.maximum(n - 2, 0))
+    h = nodes[j + 1] - nodes[j]
+    t = (d - nodes[j]) / h
+    t2, t3 = t * t, t * t * t
+    herm = (
+        (2 * t3 - 3 * t2 + 1) * f[j]
+        + (t3 - 2 * t2 + t) * h * m[j]
+        + (-2 * t3 + 3 * t2) * f[j + 1]
+        + (t3 - t2) * h * m[j + 1]
+    )
+    last = jnp.maximum(n - 1, 0)
+    lo = f[0] + m[0] * (d - nodes[0])
+    hi = f[last] + m[last] * (d - nodes[last])
+    out = jnp.where(d < nodes[0], lo, jnp.where(d > nodes[last], hi, herm))
+    return jnp.where(n > 1, out, f[0])
+
+
+def _evaluate_column(polars: PolarSet, index: np.ndarray, wrapped, delta):
+    """(cl, cd, cm) of airfoil ``index[i]`` at (wrapped α_i, δ_i), before thin handling."""
+    n_delta = np.asarray(polars.n_delta, dtype=int)[index]
+    if delta is None or not np.any(n_delta > 1):
+        rows = np.asarray(polars.zero_row, dtype=int)[index]
+        tabs = [getattr(polars, f)[index, rows] for f in ("alpha", *_FIELDS, *("d" + f for f in _FIELDS))]
+
+        def row(a, xt, cl, cd, cm, dcl, dcd, dcm):
+            return tuple(_hermite(a, xt, y, m) for y, m in ((cl, dcl), (cd, dcd), (cm, dcm)))
+
+        return jax.vmap(row)(wrapped, *tabs)
+
+    tabs = [getattr(polars, f)[index] for f in ("alpha", *_FIELDS, *("d" + f for f in _FIELDS))]
+    nodes, W = polars.delta[index], polars.wdelta[index]
+
+    def point(a, d, n, nd, Wk, xt, cl, cd, cm, dcl, dcd, dcm):
+        out = []
+        for y, m in ((cl, dcl), (cd, dcd), (cm, dcm)):
+            f = jax.vmap(lambda x, yy, mm: _hermite(a, x, yy, mm))(xt, y, m)  # (D,)
+            out.append(_hermite_delta(d, nd, n, Wk, f))
+        return tuple(out)
+
+    return jax.vmap(point)(wrapped, delta, jnp.asarray(n_delta), nodes, W, *tabs)
+
+
+def evaluate(polars: PolarSet, index, alpha: jax.Array, delta=None, weight=None):
     """Section coefficients at each panel.
 
     Args:
         polars: the kite's stacked airfoils.
-        index: (N,) or (N, 2) static integer airfoil index per panel; with two
-            columns the result is blended with ``weight``.
+        index: (N,) or (N, 2) static integer airfoil index per panel; with two columns
+            the result is blended linearly, ``(1 − w) f[index[:, 0]] + w f[index[:, 1]]``.
         alpha: (N,) effective angles of attack [rad].
+        delta: optional (N,) flap deflection [rad], positive trailing edge down, fed to
+            the δ-polars. ``None`` (default) evaluates the δ = 0 rows only. Airfoils
+            without a δ-polar (and thin airfoils) ignore δ.
+        weight: (N,) static blend weights w ∈ [0, 1], required with two index columns.
 
     Returns:
         ``(cl, cd, cm)``, each (N,).
     """
-    index = np.asarray(index)
-    thin = polars.thin[index]
+    index = np.asarray(index, dtype=int)
+    cols = index[:, None] if index.ndim == 1 else index
+    if cols.shape[1] == 2 and weight is None:
+        raise ValueError("evaluate: two airfoil columns need a blend weight")
     wrapped = jnp.mod(alpha + jnp.pi, 2 * jnp.pi) - jnp.pi
-
-    def row(k, a):
-        return tuple(
-            _hermite(a, polars.alpha[k], getattr(polars, f)[k], getattr(polars, "d" + f)[k])
-            for f in ("cl", "cd", "cm")
-        )
-
-    cl, cd, cm = jax.vmap(row)(jnp.asarray(index), wrapped)
-    if thin.any():
-        th = jnp.asarray(thin)
-        cl = jnp.where(th, 2 * jnp.pi * alpha, cl)
-        cd = jnp.where(th, 0.0, cd)
-        cm = jnp.where(th, 0.0, cm)
-    return cl, cd, cm
+    results = []
+    for c in range(cols.shape[1]):
+        idx = cols[:, c]
+        cl, cd, cm = _evaluate_column(polars, idx, wrapped, delta)
+        thin = polars.thin[idx]
+        if thin.any():
+            th = jnp.asarray(thin)
+            cl = jnp.where(th, 2 * jnp.pi * alpha, cl)
+            cd = jnp.where(th, 0.0, cd)
+            cm = jnp.where(th, 0.0, cm)
+        results.append((cl, cd, cm))
+    if len(results) == 1:
+        return results[0]
+    w = jnp.asarray(np.asarray(weight, dtype=float))
+    return tuple((1 - w) * a + w * b for a, b in zip(results[0], results[1], strict=True))
 
 
 # --------------------------------------------------------------------------- files
+
+
+def _read_text(text_or_path, name, field="airfoil"):
+    if isinstance(text_or_path, Path) or (isinstance(text_or_path, str) and "\n" not in text_or_path):
+        path = Path(text_or_path)
+        if not path.is_file():
+            raise InputError(field, str(path), "an existing polar file")
+        return path.read_text(errors="replace"), name or path.stem
+    return text_or_path, name or "table"
 
 
 def read_polar_csv(text_or_path, name: str | None = None, delta_deg: float = 0.0) -> AirfoilTable:
     """Read the project's CSV polar format (``docs/polars.md``).
 
     Lines starting with ``#`` are provenance comments. The header row names the
-    columns ``alpha_deg, cl, cd, cm`` and optionally ``delta_deg``; with a δ column
-    the rows at ``delta_deg`` are returned.
+    columns ``alpha_deg, cl, cd, cm`` and optionally ``delta_deg``. With a δ column the
+    returned table is the row at ``delta_deg`` and its ``flapped`` field holds the rows
+    at every other δ (the δ-polar).
     """
-    if isinstance(text_or_path, Path) or (isinstance(text_or_path, str) and "\n" not in text_or_path):
-        path = Path(text_or_path)
-        if not path.is_file():
-            raise InputError("airfoil", str(path), "an existing polar file")
-        text = path.read_text()
-        name = name or path.stem
-    else:
-        text = text_or_path
-        name = name or "table"
+    text, name = _read_text(text_or_path, name)
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     reader = csv.DictReader(io.StringIO("\n".join(lines)))
     need = {"alpha_deg", "cl", "cd", "cm"}
-    cols = set(reader.fieldnames or [])
+    cols = {c.strip() for c in (reader.fieldnames or []) if c}
     if not need <= cols:
         raise InputError(f"{name}: columns", sorted(cols), f"at least {sorted(need)}")
     rows = list(reader)
     try:
-        data = {k: np.array([float(r[k]) for r in rows]) for k in cols}
-    except ValueError as exc:
+        data = {k: np.array([float(r[k]) for r in rows]) for k in need | ({"delta_deg"} & cols)}
+    except (ValueError, TypeError) as exc:
         raise InputError(f"{name}: value", str(exc), "numbers in every column") from None
-    if "delta_deg" in data:
-        sel = np.isclose(data["delta_deg"], delta_deg)
-        if not sel.any():
-            raise InputError(f"{name}: delta_deg", delta_deg, "a δ present in the table")
-        data = {k: v[sel] for k, v in data.items()}
-    order = np.argsort(data["alpha_deg"])
+
+    def table(sel, d_deg):
+        order = np.argsort(data["alpha_deg"][sel], kind="stable")
+        alpha_deg = data["alpha_deg"][sel][order]
+        if np.any(np.diff(alpha_deg) == 0):
+            raise InputError(f"{name}: alpha_deg", f"repeated α at δ = {d_deg}°", "one row per (δ, α)")
+        return AirfoilTable(
+            name=name,
+            alpha=np.deg2rad(alpha_deg),
+            cl=data["cl"][sel][order],
+            cd=data["cd"][sel][order],
+            cm=data["cm"][sel][order],
+            source=name,
+            delta=float(np.deg2rad(d_deg)),
+        )
+
+    if "delta_deg" not in data:
+        if delta_deg != 0.0:
+            raise InputError(f"{name}: delta_deg", delta_deg, "0 (the table has no delta_deg column)")
+        return table(np.ones(data["alpha_deg"].size, bool), 0.0)
+    deltas = np.unique(data["delta_deg"])
+    if not np.any(deltas == 0.0):
+        raise InputError(f"{name}: delta_deg", deltas.tolist(), "a row set at δ = 0")
+    if not np.any(np.isclose(deltas, delta_deg)):
+        raise InputError(f"{name}: delta_deg", delta_deg, f"a δ present in the table: {deltas.tolist()}")
+    tabs = [table(data["delta_deg"] == d, float(d)) for d in deltas]
+    base = next(t for t, d in zip(tabs, deltas, strict=True) if np.isclose(d, delta_deg))
+    return dataclasses.replace(base, flapped=tuple(t for t in tabs if t is not base))
+
+
+_XFOIL_ALIASES = {"alpha": "alpha", "cl": "cl", "cd": "cd", "cm": "cm"}
+
+
+def read_xfoil_polar(text_or_path, name: str | None = None, delta_deg: float = 0.0) -> AirfoilTable:
+    """Read an XFOIL polar save file (``PACC``) or an XFLR5 polar export.
+
+    The column header line (``alpha  CL  CD  CDp  CM  Top_Xtr  Bot_Xtr`` in XFOIL,
+    ``alpha  CL  CD  CDp  Cm  Top Xtr  Bot Xtr …`` in XFLR5) is found by its ``alpha``
+    and ``CL`` names; the numeric rows below it (after an optional ``-----`` rule) are
+    read by column name, case-insensitively, so extra columns are ignored. Comma- or
+    whitespace-separated. α in degrees. The rows are sorted by α; when α repeats
+    (XFOIL appends each new sweep to the file) the last row wins. ``delta_deg`` labels
+    the table's flap deflection (a polar file holds one δ; combine several with
+    :func:`flap_table`). The ``Re``/``Mach`` line, if any, goes into ``source``.
+    """
+    text, name = _read_text(text_or_path, name)
+    lines = text.splitlines()
+    header_at, cols = None, None
+    for i, ln in enumerate(lines):
+        norm = re.sub(r"(?i)\b(top|bot)\s+xtr\b", r"\1_Xtr", ln.replace(",", " "))
+        toks = [t.lower() for t in norm.split()]
+        if "alpha" in toks and "cl" in toks:
+            header_at, cols = i, toks
+            break
+    if header_at is None:
+        raise InputError(
+            f"{name}: header", "not found", "an XFOIL/XFLR5 polar with an 'alpha CL CD … CM' header"
+        )
+    missing = [c for c in ("alpha", "cl", "cd", "cm") if c not in cols]
+    if missing:
+        raise InputError(f"{name}: columns", cols, "alpha, CL, CD and CM columns")
+    pos = {c: cols.index(c) for c in ("alpha", "cl", "cd", "cm")}
+    data = []
+    for j, ln in enumerate(lines[header_at + 1 :], start=header_at + 2):
+        s = ln.strip()
+        if not s or set(s) <= set("- "):
+            continue
+        toks = s.replace(",", " ").split()
+        try:
+            vals = [float(t) for t in toks]
+        except ValueError:
+            if data:
+                break  # trailing text after the table
+            raise InputError(f"{name}: line {j}", s, "numeric polar rows below the header") from None
+        if len(vals) < len(cols):
+            raise InputError(f"{name}: line {j}", s, f"{len(cols)} columns ({' '.join(cols)})")
+        data.append([vals[pos[c]] for c in ("alpha", "cl", "cd", "cm")])
+    if len(data) < 2:
+        raise InputError(f"{name}: rows", len(data), "at least two polar rows")
+    arr = np.asarray(data)
+    # Last occurrence of each α wins (XFOIL appends re-runs to the file).
+    _, last = np.unique(arr[::-1, 0], return_index=True)
+    arr = arr[::-1][last]
+    arr = arr[np.argsort(arr[:, 0])]
+    foil, flow = "", ""
+    for ln in lines[:header_at]:
+        m = re.search(r"Calculated polar for:\s*(.+)", ln)
+        if m:
+            foil = m.group(1).strip()
+        elif re.search(r"\bRe\s*=", ln):
+            flow = " ".join(ln.split())
+    meta = "; ".join(x for x in (foil, flow) if x)
     return AirfoilTable(
         name=name,
-        alpha=np.deg2rad(data["alpha_deg"][order]),
-        cl=data["cl"][order],
-        cd=data["cd"][order],
-        cm=data["cm"][order],
-        source=name,
+        alpha=np.deg2rad(arr[:, 0]),
+        cl=arr[:, 1],
+        cd=arr[:, 2],
+        cm=arr[:, 3],
+        source=f"xfoil: {meta}" if meta else f"xfoil: {name}",
+        delta=float(np.deg2rad(delta_deg)),
     )
 
 
@@ -255,20 +511,28 @@ def available_airfoils() -> list[str]:
 
 
 def load_airfoil(name: str, base: Path | None = None, field: str = "airfoil") -> AirfoilTable | str:
-    """Resolve an airfoil name: ``"thin"``, a shipped polar, or a CSV path.
+    """Resolve an airfoil name: ``"thin"``, a shipped polar, or a polar file path.
 
-    A relative path is taken relative to ``base`` (the kite file's folder).
+    A path is any name with a ``/`` or a file suffix; relative paths are taken relative
+    to ``base`` (the kite file's folder). ``.csv`` files are read in the project's CSV
+    format (:func:`read_polar_csv`), every other file as an XFOIL/XFLR5 polar
+    (:func:`read_xfoil_polar`). The table's name is the string given.
     """
     if name == THIN:
         return THIN
-    if name.endswith(".csv") or "/" in name:
+    if "/" in name or "\\" in name or Path(name).suffix:
         p = Path(name)
         if not p.is_absolute() and base is not None:
             p = base / p
         if not p.is_file():
             raise InputError(field, name, "a polar file that exists")
-        return read_polar_csv(p)
+        try:
+            if p.suffix.lower() == ".csv":
+                return read_polar_csv(p.read_text(errors="replace"), name=name)
+            return read_xfoil_polar(p.read_text(errors="replace"), name=name)
+        except InputError as exc:
+            raise InputError(field, name, f"a readable polar file ({exc})") from None
     f = _builtin_dir() / f"{name}.csv"
     if not f.is_file():
-        raise InputError(field, name, f"one of {available_airfoils()} or a path to a .csv polar")
+        raise InputError(field, name, f"one of {available_airfoils()} or a path to a polar file")
     return read_polar_csv(f.read_text(), name=name)

@@ -49,6 +49,9 @@ class SolverOptions:
         wake: ``"body"`` (trailing legs along geometry x, as AVL: the induction
             matrix does not depend on α, β) or ``"freestream"`` (along V∞).
         core: vortex core radius as a fraction of the panel chord.
+        core_cross: extra core radius, in strip widths of the shedding panel, for
+            filaments seen from another surface (AVL's default for different
+            components, 2.0). 0 turns it off.
         tol: convergence tolerance on the scaled residual ‖F‖∞ / (V c).
         max_iter: iteration limit.
         relax: relaxation factor ω of the fixed-point fallback.
@@ -58,6 +61,7 @@ class SolverOptions:
     filaments: int = 5
     wake: str = "freestream"
     core: float = 1e-3
+    core_cross: float = 2.0
     tol: float = 1e-12
     max_iter: int = 60
     relax: float = 0.1
@@ -71,6 +75,8 @@ class SolverOptions:
             raise InputError("wake", self.wake, '"body" or "freestream"')
         if not (0.0 <= self.core < 1.0):
             raise InputError("core", self.core, "0 ≤ core < 1 (fraction of chord)")
+        if not (0.0 <= self.core_cross <= 10.0):
+            raise InputError("core_cross", self.core_cross, "0 ≤ core_cross ≤ 10 (strip widths)")
         if not (0.0 < self.tol < 1e-2):
             raise InputError("tol", self.tol, "0 < tol < 1e-2")
         if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
@@ -91,14 +97,23 @@ class Status:
 
 @dataclasses.dataclass(frozen=True)
 class _Static:
-    """Hashable static data of the Γ problem (polar indices, options)."""
+    """Hashable static data of the Γ problem (polar indices, options).
 
-    airfoil_index: tuple[int, ...]
+    ``airfoil_index`` holds one airfoil index per panel, or an index pair per panel
+    with ``airfoil_weight`` the spanwise blend weights (``geometry.airfoil_blend``).
+    """
+
+    airfoil_index: tuple
     options: SolverOptions
+    airfoil_weight: tuple[float, ...] = ()
 
     @property
     def index(self) -> np.ndarray:
         return np.asarray(self.airfoil_index, dtype=int)
+
+    @property
+    def weight(self) -> np.ndarray | None:
+        return np.asarray(self.airfoil_weight, dtype=float) if self.airfoil_weight else None
 
 
 def _target(static: _Static, U, theta):
@@ -107,7 +122,8 @@ def _target(static: _Static, U, theta):
     ux = jnp.sum(U * x_hat, -1)
     uz = jnp.sum(U * z_hat, -1)
     alpha = jnp.arctan2(uz, ux)
-    cl_fn = lambda a: _polars.evaluate(theta["polars"], static.index, a)[0]  # noqa: E731
+    delta = theta.get("delta")  # flap deflection per panel (polar controls), or None
+    cl_fn = lambda a: _polars.evaluate(theta["polars"], static.index, a, delta, static.weight)[0]  # noqa: E731
     cl, dcl = jax.jvp(cl_fn, (alpha,), (jnp.ones_like(alpha),))
     cl = cl + theta["delta_cl"]
     u2 = ux * ux + uz * uz
@@ -203,7 +219,8 @@ def solve_gamma(static: _Static, theta: dict, gamma0=None):
 
     ``theta`` holds ``v_cp`` (N,3) local freestream at the control points, ``aic``
     (N,N,3), ``x_hat``, ``z_hat`` (N,3), ``chord`` (N,), ``v_perp`` = |V_j × ŷ_j| (N,),
-    ``delta_cl`` (N,) and ``polars``.
+    ``delta_cl`` (N,), ``polars`` and optionally ``delta`` (N,), the flap deflection
+    [rad] fed to the δ-polars.
     """
     if gamma0 is None:
         gamma0 = jnp.zeros(theta["chord"].shape[0])

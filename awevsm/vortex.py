@@ -8,13 +8,13 @@ into one loop (about 3× faster here than stacked (…, 3) arrays with ``jnp.cro
 Core model (smooth, no branches). With ``r1 = P − A``, ``r2 = P − B``, ``r0 = B − A``
 and a core radius δ, a straight segment induces
 
-    u = 1/4π · (r1 × r2) / (|r1 × r2|² + δ²|r0|²) · r0 · (r1/|r1| − r2/|r2|),
+    u = 1/4π · (r1 × r2) / √(|r1 × r2|⁴ + δ⁴|r0|⁴) · r0 · (r1/|r1| − r2/|r2|),
 
-which is Biot–Savart with the distance h to the filament replaced by √(h² + δ²)
-(a Rankine-like core of the Scully/van Garrel kind). A semi-infinite filament from A
-along the unit vector d induces
+which is Biot–Savart with the swirl of a line vortex, Γ h/(2π h²), replaced by
+Γ h/(2π √(h⁴ + δ⁴)): Leishman's R⁴ variant of the Scully (Burnham–Hallock) core, the
+model AVL uses. A semi-infinite filament from A along the unit vector d induces
 
-    u = 1/4π · (d × r1) / (|d × r1|² + δ²) · (1 + d · r1/|r1|).
+    u = 1/4π · (d × r1) / √(|d × r1|⁴ + δ⁴) · (1 + d · r1/|r1|).
 
 Norms are "safe" (√(x + 10⁻³⁰)) and denominators carry 10⁻³⁰, so the velocity and
 its gradient stay finite (and zero) on a filament, at zero distance and for zero-length
@@ -54,7 +54,9 @@ def segment(p, a, b, delta):
     n1 = jnp.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _EPS2)
     n2 = jnp.sqrt(r2x * r2x + r2y * r2y + r2z * r2z + _EPS2)
     fac = r0x * (r1x / n1 - r2x / n2) + r0y * (r1y / n1 - r2y / n2) + r0z * (r1z / n1 - r2z / n2)
-    den = cx * cx + cy * cy + cz * cz + delta * delta * (r0x * r0x + r0y * r0y + r0z * r0z) + _EPS2
+    c2 = cx * cx + cy * cy + cz * cz
+    d2 = delta * delta * (r0x * r0x + r0y * r0y + r0z * r0z)
+    den = jnp.sqrt(c2 * c2 + d2 * d2 + _EPS2 * _EPS2)
     k = fac * _INV_FOUR_PI / den
     return cx * k, cy * k, cz * k
 
@@ -67,7 +69,9 @@ def semi_infinite(p, a, d, delta):
     cz = d[0] * r1y - d[1] * r1x
     n1 = jnp.sqrt(r1x * r1x + r1y * r1y + r1z * r1z + _EPS2)
     fac = 1.0 + (d[0] * r1x + d[1] * r1y + d[2] * r1z) / n1
-    k = fac * _INV_FOUR_PI / (cx * cx + cy * cy + cz * cz + delta * delta + _EPS2)
+    c2 = cx * cx + cy * cy + cz * cz
+    d2 = delta * delta
+    k = fac * _INV_FOUR_PI / jnp.sqrt(c2 * c2 + d2 * d2 + _EPS2 * _EPS2)
     return cx * k, cy * k, cz * k
 
 
@@ -76,10 +80,33 @@ def _split(x, axis):
     return tuple(jnp.expand_dims(x[..., i], axis) for i in range(3))
 
 
-def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: int, left: np.ndarray):
+def induction_matrix(
+    points,
+    panels: Panels,
+    wake_dir,
+    core: float,
+    filaments: int,
+    left: np.ndarray,
+    point_surface: np.ndarray | None = None,
+    panel_surface: np.ndarray | None = None,
+    edge_surface: np.ndarray | None = None,
+    core_cross: float = 0.0,
+    skip_own_bound: bool = False,
+):
     """AIC[j, i, :]: velocity at ``points[j]`` per unit Γ on horseshoe i. (M, N, 3).
 
     ``left`` is the static index of each panel's left edge (``geometry.edge_left``).
+    With the static surface numbers of the points, panels and edges, filaments seen
+    from another surface get the core √((core·c)² + (core_cross·w)²), w being the
+    shedding strip's width — AVL's treatment of different components (its default
+    ``VRCOREW`` = 2). It keeps a control point that lies on, or next to, a filament of
+    another surface (a fin root on a tailplane, a tail in the wing's wake) regular, and
+    the solution a smooth function of where the surfaces sit.
+
+    ``skip_own_bound`` (points are the panels' own aerodynamic centres, on their bound
+    vortices): a straight bound vortex induces nothing on itself; drop that term exactly
+    instead of evaluating the kernel on its axis, where rounding of the point's
+    position would be amplified by 1/δ².
     """
     if filaments not in (3, 5):
         raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
@@ -89,7 +116,16 @@ def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: i
     d = tuple(wake_dir[i] for i in range(3))
     d_bound = (core * panels.chord)[None, :]
     d_edge = (core * panels.edge_chord)[None, :]
+    if point_surface is not None and core_cross > 0.0:
+        ps = np.asarray(point_surface)[:, None]
+        cross_b = jnp.asarray(ps != np.asarray(panel_surface)[None, :])
+        cross_e = jnp.asarray(ps != np.asarray(edge_surface)[None, :])
+        d_bound = jnp.sqrt(d_bound**2 + jnp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0))
+        d_edge = jnp.sqrt(d_edge**2 + jnp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0))
     bound = segment(p, a, b, d_bound)
+    if skip_own_bound:
+        off = jnp.asarray(1.0 - np.eye(panels.A.shape[0]))
+        bound = tuple(off * x for x in bound)
     if filaments == 5:
         leg = segment(p, e, e_te, d_edge)
         semi = semi_infinite(p, e_te, d, d_edge)
@@ -101,7 +137,7 @@ def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: i
     return jnp.stack(out, axis=-1)
 
 
-def induced_velocity(points, panels: Panels, gamma, wake_dir, core: float, filaments: int, left: np.ndarray):
+def induced_velocity(points, panels: Panels, gamma, wake_dir, core: float, filaments: int, left: np.ndarray, **cross):
     """Velocity induced at arbitrary points (M, 3) by circulations ``gamma`` (N,)."""
-    aic = induction_matrix(jnp.atleast_2d(points), panels, wake_dir, core, filaments, left)
+    aic = induction_matrix(jnp.atleast_2d(points), panels, wake_dir, core, filaments, left, **cross)
     return jnp.einsum("mik,i->mk", aic, gamma)

@@ -39,11 +39,10 @@ from jax import lax
 
 import awevsm  # enables float64 (before any array is created)
 from awevsm import polars as _polars
-from awevsm import vortex
-from awevsm.aero import _local_wind, _wake_dir, prepare_theta
-from awevsm.geometry import airfoil_index, build_panels, edge_left, reference_values
+from awevsm.aero import _aic, _local_wind, _static, prepare_theta
+from awevsm.geometry import build_panels, reference_values
 from awevsm.loads import coefficients, panel_forces
-from awevsm.solver import _scale, _Static, residual, solve_gamma
+from awevsm.solver import _scale, residual, solve_gamma
 
 COEFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn")
 AIRSPEED, RHO = 20.0, 1.225
@@ -118,13 +117,12 @@ jac_fn = jax.jit(jax.jacfwd(coefs_of_x))
 
 
 def _loads(kite, state, options, panels, ref, theta, static, gamma):
-    """Post-processing of awevsm.aero._solve: coefficients from Γ."""
+    """The post-processing of ``awevsm.aero._solve`` (coefficients from Γ), for kites
+    without controls. The Checks table compares its CL with awevsm's."""
     u_cp = theta["v_cp"] + jnp.einsum("jik,i->jk", theta["aic"], gamma)
     alpha_cp = jnp.arctan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
-    _, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp)
-    aic_ac = vortex.induction_matrix(
-        panels.ac, panels, _wake_dir(state, options), options.core, options.filaments, edge_left(kite.spec)
-    )
+    _, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, theta.get("delta"), static.weight)
+    aic_ac = _aic(panels.ac, kite, panels, state, options)
     u_ac = _local_wind(panels.ac, state, ref) + jnp.einsum("jik,i->jk", aic_ac, gamma)
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)
@@ -133,14 +131,10 @@ def _loads(kite, state, options, panels, ref, theta, static, gamma):
     return coefficients(force, moment, state.alpha, state.beta, q_inf, ref)
 
 
-def _static(kite, options=OPTIONS) -> _Static:
-    return _Static(tuple(int(i) for i in airfoil_index(kite.spec)), options)
-
-
 def make_baseline(kite):
     """Naive jitted Newton prototype: AIC rebuilt per call, J = jacfwd(residual) each
     step, full steps (no line search), a fixed number of iterations; same loads."""
-    static = _static(kite)
+    static = _static(kite, OPTIONS)
 
     @jax.jit
     def baseline(kite, state):
@@ -173,29 +167,32 @@ def bench_case(n: int, reps: int) -> dict:
     xs = [(jnp.array([a, 0.0, 0.0, 0.0, 0.0]), kite) for a in alphas]
     s0 = make_state(a0)
 
+    # First calls (trace + compile + run), in a fixed order: solve, jacfwd, BASELINE.
     t0 = time.perf_counter()
     r0 = jax.block_until_ready(solve_fn(kite, s0))
     first = time.perf_counter() - t0
-    timed(solve_fn, states[-3:])  # warm-up
-    t_solve = np.median(timed(solve_fn, states[:reps]))
-
     x0 = jnp.array([a0, 0.0, 0.0, 0.0, 0.0])
     t0 = time.perf_counter()
     jac0 = jax.block_until_ready(jac_fn(x0, kite))
     first_jac = time.perf_counter() - t0
-    timed(jac_fn, xs[-3:])
-    t_jac = np.median(timed(jac_fn, xs[:reps]))
-
     baseline, scaled_residual = make_baseline(kite)
     t0 = time.perf_counter()
     b0, g_b = jax.block_until_ready(baseline(kite, s0))
     first_base = time.perf_counter() - t0
-    timed(baseline, states[-3:])
-    t_base = np.median(timed(baseline, states[:reps]))
+
+    # Timed calls, interleaved (solve, jacfwd, BASELINE for each α) so that load from
+    # other processes affects the three alike; the first 3 rounds are warm-up.
+    t = np.empty((3, reps + 3))
+    for i in range(reps + 3):
+        t[0, i] = timed(solve_fn, [states[i]])[0]
+        t[1, i] = timed(jac_fn, [xs[i]])[0]
+        t[2, i] = timed(baseline, [states[i]])[0]
+    t_solve, t_jac, t_base = np.median(t[:, 3:], axis=1)
+    spread = np.percentile(t[0, 3:], [10, 90])
 
     return dict(
         n=n, alpha_deg=float(np.rad2deg(a0)), first=first, solve=t_solve,
-        iters=int(r0.iterations), converged=bool(r0.converged), residual=float(r0.residual),
+        spread=spread, iters=int(r0.iterations), converged=bool(r0.converged), residual=float(r0.residual),
         jac=t_jac, first_jac=first_jac, jac_finite=bool(np.all(np.isfinite(jac0))),
         base=t_base, first_base=first_base,
         base_residual=float(scaled_residual(kite, s0, g_b)),
@@ -210,13 +207,12 @@ def profile_case(n: int, reps: int) -> list[tuple[str, float, str]]:
     """Cost of the stages of one solve, from jitted prefixes of the pipeline.
 
     Each prefix returns its outputs (so they are materialised, as in the full solve);
-    a stage's cost is the difference of consecutive prefix medians, measured
-    interleaved (round-robin) so that machine drift hits all prefixes alike.
+    a stage's cost is the difference of consecutive prefix medians. All functions are
+    timed interleaved (round-robin) so that machine drift hits them alike.
     """
     kite = make_kite(n)
     o = OPTIONS
-    static = _static(kite)
-    left = edge_left(kite.spec)
+    static = _static(kite, o)
 
     def p0(kite, s):
         return s.alpha * 1.0
@@ -236,44 +232,43 @@ def profile_case(n: int, reps: int) -> list[tuple[str, float, str]]:
     def p4(kite, s):
         panels, ref, theta = prepare_theta(kite, s, o)
         gamma, status = solve_gamma(static, theta)
-        aic_ac = vortex.induction_matrix(panels.ac, panels, _wake_dir(s, o), o.core, o.filaments, left)
+        aic_ac = _aic(panels.ac, kite, panels, s, o)
         return gamma, status, aic_ac
 
     def p5(kite, s):
         return solve_fn(kite, s)
 
-    prefixes = [jax.jit(f) for f in (p0, p1, p2, p3, p4)] + [p5]
-    alphas = np.deg2rad(OTHER_ALPHA_DEG) + D_ALPHA * np.arange(reps)
+    alphas = np.deg2rad(OTHER_ALPHA_DEG) + D_ALPHA * np.arange(reps + 1)
     states = [make_state(a) for a in alphas]
-    for f in prefixes:
-        jax.block_until_ready(f(kite, states[0]))
-    t = np.empty((len(prefixes), reps))
-    for i, s in enumerate(states):
-        for j, f in enumerate(prefixes):
-            t[j, i] = timed(f, [(kite, s)])[0]
-    med = np.median(t, axis=1) * 1e3
-    iters = int(solve_fn(kite, states[0]).iterations)
 
     # Isolated kernels, inputs materialised (no fusion with the geometry build).
     panels = jax.jit(build_panels)(kite)
     cp = panels.control_points(o.model)
-    d = jax.jit(lambda s: _wake_dir(s, o))(states[0])
-    aic = jax.jit(lambda pts, panels, d: vortex.induction_matrix(pts, panels, d, o.core, o.filaments, left))
-    ident = jax.jit(lambda pts, panels, d: pts * 1.0)
+    aic = jax.jit(lambda pts, panels, kite, s: _aic(pts, kite, panels, s, o))
+    ident = jax.jit(lambda pts, panels, kite, s: pts * 1.0)
     theta = jax.jit(lambda kite, s: prepare_theta(kite, s, o)[2])(kite, states[0])
-    newton = {
-        k: jax.jit(lambda th, k=k: solve_gamma(_static(kite, awevsm.SolverOptions(max_iter=k)), th)[0])
+    newton = [
+        jax.jit(lambda th, k=k: solve_gamma(_static(kite, awevsm.SolverOptions(max_iter=k)), th)[0])
         for k in (1, 3)
-    }
-    iso = {}
-    for name, f, args in (
-        ("aic", aic, (cp, panels, d)),
-        ("ident", ident, (cp, panels, d)),
-        ("newton1", newton[1], (theta,)),
-        ("newton3", newton[3], (theta,)),
-    ):
-        jax.block_until_ready(f(*args))
-        iso[name] = np.median(timed(f, [args] * reps)) * 1e3
+    ]
+
+    # Everything timed round-robin, so that load from other processes hits all alike.
+    fns = [(jax.jit(f), None) for f in (p0, p1, p2, p3, p4)] + [(p5, None)]
+    fns += [
+        (aic, (cp, panels, kite, states[0])),
+        (ident, (cp, panels, kite, states[0])),
+        (newton[0], (theta,)),
+        (newton[1], (theta,)),
+    ]
+    for f, args in fns:
+        jax.block_until_ready(f(*(args or (kite, states[0]))))
+    t = np.empty((len(fns), reps))
+    for i in range(reps):
+        for j, (f, args) in enumerate(fns):
+            t[j, i] = timed(f, [args or (kite, states[i + 1])])[0]
+    med = np.median(t, axis=1) * 1e3
+    iters = int(solve_fn(kite, states[0]).iterations)
+    iso = dict(aic=med[6], ident=med[7], newton1=med[8], newton3=med[9])
 
     total = med[5]
     stages = [
@@ -293,7 +288,7 @@ def profile_case(n: int, reps: int) -> list[tuple[str, float, str]]:
 # ------------------------------------------------------------------------- output
 
 
-def machine_header(args) -> list[str]:
+def machine_header(args, load_start, load_end) -> list[str]:
     cpu = "unknown"
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -320,8 +315,13 @@ def machine_header(args) -> list[str]:
         f"- case: rectangular wing, span 20 m, chord 1 m, thin airfoil, V = {AIRSPEED} m/s; "
         f"α = {REF_ALPHA_DEG:g}° at {REF_PANELS} panels (public reference case), "
         f"{OTHER_ALPHA_DEG:g}° otherwise; every timed call has a different α (+{D_ALPHA:g} rad per call)",
-        f"- {args.reps} timed calls per median, after 3 warm-up calls; times are wall clock "
-        "around `jax.block_until_ready`",
+        f"- {args.reps} timed calls per median, after 3 warm-up calls; solve, jacfwd and BASELINE "
+        "calls interleaved; times are wall clock around `jax.block_until_ready`",
+        "- load average (1/5/15 min) at start: "
+        + " / ".join(f"{x:.2f}" for x in load_start)
+        + ", at end: "
+        + " / ".join(f"{x:.2f}" for x in load_end)
+        + " (the benchmark itself adds about 1; other processes may share the machine)",
     ]
 
 
@@ -373,12 +373,12 @@ def fmt_public(rows) -> list[str]:
 
 
 def fmt_checks(rows) -> list[str]:
-    out = ["| panels | converged | residual ‖F‖∞/(Vc) | CL | CD | jacfwd finite | first jacfwd call [s] "
+    out = ["| panels | solve p10–p90 [ms] | converged | residual ‖F‖∞/(Vc) | CL | CD | jacfwd finite | first jacfwd call [s] "
            f"| BASELINE first call [s] | BASELINE residual ({BASELINE_ITERS} it.) | \\|ΔCL\\| vs BASELINE |",
-           "|---:|---|---:|---:|---:|---|---:|---:|---:|---:|"]  # fmt: skip
+           "|---:|---:|---|---:|---:|---:|---|---:|---:|---:|---:|"]  # fmt: skip
     for r in rows:
         out.append(
-            f"| {r['n']} | {r['converged']} | {r['residual']:.1e} | {r['CL']:.6f} | {r['CD']:.6f} "
+            f"| {r['n']} | {r['spread'][0] * 1e3:.3f}–{r['spread'][1] * 1e3:.3f} | {r['converged']} | {r['residual']:.1e} | {r['CL']:.6f} | {r['CD']:.6f} "
             f"| {r['jac_finite']} | {r['first_jac']:.2f} | {r['first_base']:.2f} | {r['base_residual']:.1e} "
             f"| {r['dCL']:.1e} |"
         )
@@ -412,12 +412,13 @@ def main(argv=None) -> int:
     jax.block_until_ready(jax.jit(lambda x: x + 1.0)(jnp.zeros(3)))  # backend start-up, not counted
 
     t_start = time.perf_counter()
+    load_start = os.getloadavg()
     rows = []
     for n in panels:
         log(f"benchmarking {n} panels ...")
         rows.append(bench_case(n, args.reps))
 
-    lines = machine_header(args) + [""]
+    lines = machine_header(args, load_start, os.getloadavg()) + [""]
     lines += ["## Results", ""] + fmt_table(rows) + [""]
     lines += [
         "Columns: *first call* is the first `awevsm.solve` call for that panel count (tracing + "
@@ -433,6 +434,13 @@ def main(argv=None) -> int:
     ]
     lines += fmt_targets(rows) + [""] + fmt_public(rows) + [""]
     lines += ["## Checks", ""] + fmt_checks(rows) + [""]
+    bad = [r["n"] for r in rows if not r["converged"] or not r["jac_finite"] or r["dCL"] > 1e-9]
+    if bad:
+        lines += [
+            f"**Warning**: at {bad} panels awevsm did not converge, jacfwd is not finite or BASELINE "
+            "disagrees with awevsm (|ΔCL| > 1e-9: the BASELINE's copy of the loads may be out of date).",
+            "",
+        ]
 
     if args.profile:
         lines += [

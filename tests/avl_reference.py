@@ -181,14 +181,18 @@ def write_avl_file(path, surfaces, sref, cref, bref, xyzref, mach=0.0, title="aw
         name = str(surf.get("name", f"surface{isurf + 1}")).replace(" ", "_")
         nchord = int(surf.get("nchord", 8))
         cspace = float(surf.get("cspace", 1.0))
-        nspan = int(surf["nspan"])
-        sspace = float(surf.get("sspace", 1.0))
+        # nspan None: the spanwise vortices are set per section (``nspan``/``sspace``
+        # in each section dict), e.g. one vortex between consecutive sections.
+        per_section = surf.get("nspan") is None
+        head = f"{nchord} {_fmt(cspace)}"
+        if not per_section:
+            head += f" {int(surf['nspan'])} {_fmt(float(surf.get('sspace', 1.0)))}"
         lines += [
             "#" + "=" * 60,
             "SURFACE",
             name,
-            "#Nchord Cspace Nspan Sspace",
-            f"{nchord} {_fmt(cspace)} {nspan} {_fmt(sspace)}",
+            "#Nchord Cspace [Nspan Sspace]",
+            head,
             "COMPONENT",
             str(int(surf.get("component", isurf + 1))),
         ]
@@ -200,7 +204,8 @@ def write_avl_file(path, surfaces, sref, cref, bref, xyzref, mach=0.0, title="aw
                 "#Xle Yle Zle Chord Ainc",
                 " ".join(_fmt(sec[k]) for k in ("xle", "yle", "zle", "chord"))
                 + " "
-                + _fmt(sec.get("ainc_deg", 0.0)),
+                + _fmt(sec.get("ainc_deg", 0.0))
+                + (f" {int(sec.get('nspan', 1))} {_fmt(float(sec.get('sspace', 0.0)))}" if per_section else ""),
             ]
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")

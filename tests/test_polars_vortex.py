@@ -100,12 +100,13 @@ def test_kernels_regular_on_filament_and_at_zero_distance():
 
 
 def test_core_removes_singularity_smoothly():
-    # u(h) = Γ h /(2π(h² + δ²)) for a long filament: finite at h = 0, Biot–Savart far out.
+    # u(h) = Γ h /(2π √(h⁴ + δ⁴)) for a long filament (Leishman's R⁴ variant of the
+    # Scully core, as AVL): finite at h = 0, Biot–Savart far out.
     delta = 0.1
     hs = np.array([0.0, 0.05, 0.1, 1.0])
     u = [vortex.segment(comp([0.0, 0.0, h]), comp([-1e4, 0, 0]), comp([1e4, 0, 0]), delta)[1] for h in hs]
     np.testing.assert_allclose(
-        -np.array(u, float), hs / (2 * np.pi * (hs**2 + delta**2)), rtol=1e-6, atol=1e-12
+        -np.array(u, float), hs / (2 * np.pi * np.sqrt(hs**4 + delta**4)), rtol=1e-6, atol=1e-12
     )
 
 
