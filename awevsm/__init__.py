@@ -14,12 +14,13 @@ import jax as _jax
 _jax.config.update("jax_enable_x64", True)
 
 from .aero import Result, solve  # noqa: E402
+from .continuation import Sweep, sweep_alpha  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
 from .kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
 from .solver import SolverOptions, Status  # noqa: E402
-from .state import State  # noqa: E402
 from .stability import Derivatives, stability_derivatives  # noqa: E402
+from .state import State  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -32,6 +33,7 @@ __all__ = [
     "SolverOptions",
     "State",
     "Status",
+    "Sweep",
     "apply_overrides",
     "build_panels",
     "builtin_kites",
@@ -40,4 +42,5 @@ __all__ = [
     "reference_values",
     "solve",
     "stability_derivatives",
+    "sweep_alpha",
 ]

@@ -45,6 +45,10 @@ class Result:
         CL, CD, CY: lift, drag, side-force coefficients (stability/wind axes, CY body y).
         Cl, Cm, Cn: body-axis roll, pitch, yaw moment coefficients about the reference
             point (AVL sign conventions). ``Cl_s``, ``Cn_s`` in stability axes.
+        CDi_ff: induced drag from the Trefftz plane (far wake). CD is the near-field
+            drag (Kutta–Joukowski at the aerodynamic centres plus profile drag); for
+            swept lifting lines the near-field induced part is too low (see
+            docs/solver.md), and CDi_ff is the one to use for induced drag.
         force, moment: total force [N] and moment [N m] in geometry axes.
         gamma: circulation Γ per panel [m²/s].
         alpha_eff: effective angle at each control point [rad].
@@ -61,6 +65,7 @@ class Result:
     Cn: jax.Array
     Cl_s: jax.Array
     Cn_s: jax.Array
+    CDi_ff: jax.Array
     force: jax.Array
     moment: jax.Array
     gamma: jax.Array
@@ -223,15 +228,22 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Res
         cm = cm + dcm
 
     # LLT: the control points are the aerodynamic centres (and no self-term was added).
-    aic_ac = _aic(panels.ac, kite, panels, state, options, on_ac=True) if options.model == "VSM" else theta["aic"]
+    aic_ac = (
+        _aic(panels.ac, kite, panels, state, options, on_ac=True) if options.model == "VSM" else theta["aic"]
+    )
     u_ac = _local_wind(panels.ac, state, ref) + jnp.einsum("jik,i->jk", aic_ac, gamma)
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)
     moment = jnp.sum(jnp.cross(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
     q_inf = 0.5 * state.rho * state.airspeed**2
     coef = coefficients(force, moment, state.alpha, state.beta, q_inf, ref)
+    d_ff = vortex.trefftz_drag(
+        panels, gamma, _wake_dir(state, options), edge_left(kite.spec), options.core,
+        edge_surface(kite.spec), panel_surface(kite.spec), options.core_cross,
+    )  # fmt: skip
+    cdi_ff = state.rho * d_ff / (q_inf * ref["area"])
     return Result(
-        **coef, force=force, moment=moment, gamma=gamma, alpha_eff=alpha_cp, cl=cl,
+        **coef, CDi_ff=cdi_ff, force=force, moment=moment, gamma=gamma, alpha_eff=alpha_cp, cl=cl,
         ac=panels.ac, status=status,
     )  # fmt: skip
 

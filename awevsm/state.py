@@ -34,7 +34,9 @@ class State:
         rho: air density [kg/m³], > 0.
         rates: (3,) non-dimensional body rates (p̂, q̂, r̂).
         controls: (n_controls,) control inputs, in the kite's control order
-            (ΔC_L of each control; empty for kites without controls).
+            (``kite.controls``): a ΔC_L for ``model = "delta_cl"`` controls, a flap
+            deflection [rad] for ``model = "polar"`` ones. Empty means all zero.
+            Signs: ``docs/conventions.md``, "Controls".
     """
 
     alpha: jax.Array
@@ -59,8 +61,13 @@ class State:
             raise InputError("rates", rates.tolist(), "three values p̂, q̂, r̂")
         if not isinstance(rates, jax.core.Tracer) and not np.all(np.isfinite(np.asarray(rates))):
             raise InputError("rates", np.asarray(rates).tolist(), "finite numbers")
+        controls = jnp.asarray(controls, dtype=float)
+        if controls.ndim < 1:
+            raise InputError("controls", np.asarray(controls).tolist(), "a sequence, one value per control")
+        if not isinstance(controls, jax.core.Tracer) and not np.all(np.isfinite(np.asarray(controls))):
+            raise InputError("controls", np.asarray(controls).tolist(), "finite numbers")
         f = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
-        return State(f(alpha), f(beta), f(airspeed), f(rho), rates, jnp.asarray(controls, float))
+        return State(f(alpha), f(beta), f(airspeed), f(rho), rates, controls)
 
     @staticmethod
     def from_velocity(v_apparent, rho=1.225, rates=(0.0, 0.0, 0.0), controls=()):

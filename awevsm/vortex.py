@@ -137,7 +137,51 @@ def induction_matrix(
     return jnp.stack(out, axis=-1)
 
 
-def induced_velocity(points, panels: Panels, gamma, wake_dir, core: float, filaments: int, left: np.ndarray, **cross):
+def induced_velocity(
+    points, panels: Panels, gamma, wake_dir, core: float, filaments: int, left: np.ndarray, **cross
+):
     """Velocity induced at arbitrary points (M, 3) by circulations ``gamma`` (N,)."""
     aic = induction_matrix(jnp.atleast_2d(points), panels, wake_dir, core, filaments, left, **cross)
     return jnp.einsum("mik,i->mk", aic, gamma)
+
+
+def trefftz_drag(
+    panels: Panels,
+    gamma,
+    wake_dir,
+    left: np.ndarray,
+    core: float,
+    edge_surface=None,
+    panel_surface=None,
+    core_cross=0.0,
+):
+    """Induced drag per unit ρ from the far wake (Trefftz plane), [m⁴/s²].
+
+    The shed vortices (strength Γ_{k−1} − Γ_k at edge k) are projected on the plane
+    normal to the wake direction d and act there as 2-D vortices; the drag is
+    ``D/ρ = −½ Σ_i Γ_i (w_i · n_i) s_i`` with w_i the 2-D velocity at panel i's
+    projected aerodynamic centre, n_i its projected normal and s_i its projected length. It
+    depends only on the wake, so unlike the near-field force it is free of the
+    bound-vortex interactions of a swept lifting line. Cores as in
+    :func:`induction_matrix`.
+    """
+    d = wake_dir / jnp.sqrt(jnp.sum(wake_dir * wake_dir))
+    proj = lambda x: x - jnp.sum(x * d, -1, keepdims=True) * d  # noqa: E731
+    q = proj(panels.edges)  # (E, 3)
+    n_edges = q.shape[0]
+    left = np.asarray(left)
+    g = jnp.zeros(n_edges).at[left].add(-gamma).at[left + 1].add(gamma)
+    a, b = proj(panels.A), proj(panels.B)
+    m = proj(panels.ac)  # the panel stations (cosine midpoints), as the near field
+    s_vec = b - a
+    s_len = jnp.sqrt(jnp.sum(s_vec * s_vec, -1) + _EPS2)
+    normal = jnp.cross(d[None, :], s_vec) / s_len[:, None]
+    r = m[:, None, :] - q[None, :, :]  # (N, E, 3)
+    r2 = jnp.sum(r * r, -1)
+    delta = (core * panels.edge_chord)[None, :]
+    if edge_surface is not None and core_cross > 0.0:
+        cross = jnp.asarray(np.asarray(panel_surface)[:, None] != np.asarray(edge_surface)[None, :])
+        delta = jnp.sqrt(delta**2 + jnp.where(cross, (core_cross * panels.edge_width)[None, :] ** 2, 0.0))
+    k = g[None, :] / (2 * np.pi * jnp.sqrt(r2 * r2 + delta**4 + _EPS2 * _EPS2))
+    w = jnp.sum(k[..., None] * jnp.cross(d[None, None, :], r), axis=1)  # (N, 3)
+    return -0.5 * jnp.sum(gamma * jnp.sum(w * normal, -1) * s_len)

@@ -203,7 +203,7 @@ def bench_case(n: int, reps: int) -> dict:
 # ------------------------------------------------------------------------ profile
 
 
-def profile_case(n: int, reps: int) -> list[tuple[str, float, str]]:
+def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]], float]:
     """Cost of the stages of one solve, from jitted prefixes of the pipeline.
 
     Each prefix returns its outputs (so they are materialised, as in the full solve);

@@ -8,6 +8,7 @@ Mirrored surfaces need an even panel count (an edge on y = 0).
 """
 
 import numpy as np
+
 from awevsm.geometry import _parametric_sections
 
 
@@ -19,12 +20,34 @@ def avl_surfaces(kite, nchord=12, fine_nspan=None):
         assert s.kind == "parametric", "explicit surfaces are not converted"
         p = kite.params[s.name]
         if fine_nspan:
-            t = np.sin(0.5 * np.pi * np.linspace(0, 1, 17)) if s.planform == "elliptic" else np.array([0.0, 1.0])
+            t = (
+                np.sin(0.5 * np.pi * np.linspace(0, 1, 17))
+                if s.planform == "elliptic"
+                else np.array([0.0, 1.0])
+            )
             le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, t))
             chord = np.maximum(chord, 1e-3 * chord.max())
-            secs = [dict(xle=float(le[i, 0]), yle=float(le[i, 1]), zle=float(le[i, 2]), chord=float(chord[i]), ainc_deg=float(np.rad2deg(twist[i]))) for i in range(t.size)]
+            secs = [
+                dict(
+                    xle=float(le[i, 0]),
+                    yle=float(le[i, 1]),
+                    zle=float(le[i, 2]),
+                    chord=float(chord[i]),
+                    ainc_deg=float(np.rad2deg(twist[i])),
+                )
+                for i in range(t.size)
+            ]
             # AVL stops the process (exit 0!) when Nspan < number of section intervals.
-            out.append(dict(name=s.name, nchord=nchord, nspan=max(fine_nspan, 2 * (t.size - 1)), sspace=1.0, yduplicate=0.0 if s.mirror else None, sections=secs))
+            out.append(
+                dict(
+                    name=s.name,
+                    nchord=nchord,
+                    nspan=max(fine_nspan, 2 * (t.size - 1)),
+                    sspace=1.0,
+                    yduplicate=0.0 if s.mirror else None,
+                    sections=secs,
+                )
+            )
             continue
         edge_t, _ = s.stations()
         if s.mirror:
@@ -34,18 +57,35 @@ def avl_surfaces(kite, nchord=12, fine_nspan=None):
         le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, edge_t))
         chord = np.maximum(chord, 1e-3 * chord.max())  # AVL needs a non-zero tip chord
         secs = [
-            dict(xle=float(le[i, 0]), yle=float(le[i, 1]), zle=float(le[i, 2]), chord=float(chord[i]), ainc_deg=float(np.rad2deg(twist[i])), nspan=1, sspace=0.0)
+            dict(
+                xle=float(le[i, 0]),
+                yle=float(le[i, 1]),
+                zle=float(le[i, 2]),
+                chord=float(chord[i]),
+                ainc_deg=float(np.rad2deg(twist[i])),
+                nspan=1,
+                sspace=0.0,
+            )
             for i in range(edge_t.size)
         ]
-        out.append(dict(name=s.name, nchord=nchord, nspan=None, yduplicate=0.0 if s.mirror else None, sections=secs))
+        out.append(
+            dict(name=s.name, nchord=nchord, nspan=None, yduplicate=0.0 if s.mirror else None, sections=secs)
+        )
     return out
 
 
 def avl_run(kite, alpha_deg, beta_deg=0.0, nchord=12, fine_nspan=None):
-    import awevsm
     from avl_reference import avl_derivatives
+
+    import awevsm
 
     ref = awevsm.reference_values(kite)
     return avl_derivatives(
-        avl_surfaces(kite, nchord, fine_nspan), float(ref["area"]), float(ref["chord"]), float(ref["span"]), [float(x) for x in ref["point"]], alpha_deg, beta_deg
+        avl_surfaces(kite, nchord, fine_nspan),
+        float(ref["area"]),
+        float(ref["chord"]),
+        float(ref["span"]),
+        [float(x) for x in ref["point"]],
+        alpha_deg,
+        beta_deg,
     )

@@ -205,7 +205,11 @@ def write_avl_file(path, surfaces, sref, cref, bref, xyzref, mach=0.0, title="aw
                 " ".join(_fmt(sec[k]) for k in ("xle", "yle", "zle", "chord"))
                 + " "
                 + _fmt(sec.get("ainc_deg", 0.0))
-                + (f" {int(sec.get('nspan', 1))} {_fmt(float(sec.get('sspace', 0.0)))}" if per_section else ""),
+                + (
+                    f" {int(sec.get('nspan', 1))} {_fmt(float(sec.get('sspace', 0.0)))}"
+                    if per_section
+                    else ""
+                ),
             ]
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -31,7 +31,9 @@ def test_shipped_polars_load_with_delta_rows(name):
     np.testing.assert_allclose(np.rad2deg(t.deltas), np.arange(-20.0, 20.1, 5.0), atol=1e-12)
     for r in t.rows():
         assert r.alpha.size == 115
-        assert np.rad2deg(r.alpha[0]) == pytest.approx(-20.0) and np.rad2deg(r.alpha[-1]) == pytest.approx(25.0)
+        assert np.rad2deg(r.alpha[0]) == pytest.approx(-20.0) and np.rad2deg(r.alpha[-1]) == pytest.approx(
+            25.0
+        )
     # Trailing edge down adds lift: c_l(α = 0) increases with δ.
     cl0 = [float(np.interp(0.0, r.alpha, r.cl)) for r in t.rows()]
     assert np.all(np.diff(cl0) > 0)
@@ -223,7 +225,14 @@ def test_flap_table_from_single_delta_polars():
 
 
 def _wing(airfoil, panels=6):
-    return {"name": "w", "planform": "rectangular", "span": 6.0, "root_chord": 1.0, "panels": panels, "airfoil": airfoil}
+    return {
+        "name": "w",
+        "planform": "rectangular",
+        "span": 6.0,
+        "root_chord": 1.0,
+        "panels": panels,
+        "airfoil": airfoil,
+    }
 
 
 def test_kite_file_reads_xfoil_and_csv_paths(tmp_path):
@@ -294,6 +303,8 @@ def test_spanwise_blending_between_sections():
 
 def test_single_airfoil_explicit_surface_has_no_blend():
     sec = lambda y: {"leading_edge": [0.0, y, 0.0], "chord": 1.0}  # noqa: E731
-    k = awevsm.parse_kite({"surfaces": [{"name": "w", "panels": 6, "airfoil": "naca2412", "sections": [sec(0.0), sec(3.0)]}]})
+    k = awevsm.parse_kite(
+        {"surfaces": [{"name": "w", "panels": 6, "airfoil": "naca2412", "sections": [sec(0.0), sec(3.0)]}]}
+    )
     idx, w = airfoil_blend(k.spec)
     assert np.all(idx == 0) and np.all(w == 0.0)
