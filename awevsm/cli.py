@@ -41,7 +41,7 @@ COEFFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn")
 POINT_KEYS = ("alpha_deg", "beta_deg", "airspeed", *COEFFS, "converged", "residual", "iterations")
 
 # Options whose value may start with "-" (a negative number, a negative range start).
-_VALUE_OPTIONS = ("--alpha", "--beta", "--airspeed", "--rho", "--rates")
+_VALUE_OPTIONS = ("--alpha", "--beta", "--airspeed", "--rho", "--rates", "--x", "--z")
 
 
 # --------------------------------------------------------------------------- parsing
@@ -196,6 +196,9 @@ def _build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"progress bar on stderr (default: when stderr is a terminal and there are more than {CHUNK} points)",
     )
+    from . import cli_stability
+
+    cli_stability.add_parsers(sub, common)
     return parser
 
 
@@ -496,6 +499,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "solve":
             return _cmd_solve(args)
+        if args.command in ("derivatives", "downwash", "moments"):
+            from . import cli_stability
+
+            return cli_stability.run(args, _setup, parse_list, _dump_json, _check_plot_path)
         return _cmd_sweep(args)
     except awevsm.InputError as exc:
         print(f"awevsm: error: {_one_line(exc)}", file=sys.stderr)

@@ -185,6 +185,25 @@ class Kite:
         """Names of the kite's controls, in the order of ``State.controls``."""
         return self.spec.control_names
 
+    def without(self, *surfaces: str) -> Kite:
+        """A copy without the named surfaces (and the controls that act on them).
+
+        The reference values are kept, so coefficients stay comparable (e.g. moments
+        with and without the horizontal tail, thesis §3.4).
+        """
+        names = [s.name for s in self.spec.surfaces]
+        for n in surfaces:
+            if n not in names:
+                raise InputError("surface", n, f"one of {names}")
+        ref = dict(reference_values(self))
+        keep = tuple(s for s in self.spec.surfaces if s.name not in surfaces)
+        if not keep:
+            raise InputError("surface", list(surfaces), "at least one surface left")
+        ctl = tuple(c for c in self.spec.controls if c.surface not in surfaces)
+        spec = dataclasses.replace(self.spec, surfaces=keep, controls=ctl)
+        params = {k: v for k, v in self.params.items() if k not in surfaces}
+        return dataclasses.replace(self, spec=spec, params=params, reference=ref)
+
     def replace(self, **params) -> Kite:
         """A copy with parameters replaced, keys ``"surface.param"`` (SI, radians)."""
         new = {k: dict(v) for k, v in self.params.items()}

@@ -1,0 +1,135 @@
+"""Matplotlib figures. Functions return a :class:`matplotlib.figure.Figure`; they never
+show or save it (the CLI saves). They use the object-oriented API with no pyplot state,
+so they work on any backend, Agg included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["geometry_figure", "spanwise_figure", "polar_figure", "downwash_figure", "moments_figure"]
+
+
+def _figure(*args, **kw):
+    from matplotlib.figure import Figure
+
+    return Figure(*args, **kw)
+
+
+def geometry_figure(kite, options=None, wake_length=None, title=None):
+    """3-D view of the panels, bound vortices, control points and the trailing wake
+    (the thesis' Fig. 6)."""
+    from .geometry import build_panels
+    from .solver import SolverOptions
+
+    options = options or SolverOptions()
+    p = build_panels(kite)
+    A, B, Ate, Bte = (np.asarray(x) for x in (p.A, p.B, p.A_te, p.B_te))
+    cp = np.asarray(p.control_points(options.model))
+    chord = np.asarray(p.chord)
+    le = np.asarray(p.ac) - 0.25 * chord[:, None] * np.asarray(p.x_hat)
+    te = le + chord[:, None] * np.asarray(p.x_hat)
+    L = wake_length or 0.3 * float(np.ptp(np.concatenate([A[:, 1], B[:, 1]])) + 1.0)
+    fig = _figure(figsize=(8, 6))
+    ax = fig.add_subplot(projection="3d")
+    for i in range(A.shape[0]):
+        ax.plot(*np.stack([A[i], B[i]]).T, color="tab:blue", lw=1.2)
+        ax.plot(*np.stack([le[i], te[i]]).T, color="0.7", lw=0.5)
+        for P, T in ((A[i], Ate[i]), (B[i], Bte[i])):
+            ax.plot(*np.stack([P, T, T + [L, 0, 0]]).T, color="tab:green", lw=0.4, alpha=0.6)
+    ax.scatter(*cp.T, s=6, color="tab:red", label=f"control points ({options.model})")
+    ax.plot([], [], color="tab:blue", label="bound vortices (c/4)")
+    ax.plot([], [], color="tab:green", label="trailing legs")
+    ax.set_xlabel("x [m] (downstream)")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    pts = np.concatenate([A, B, te])
+    span = np.ptp(pts, axis=0).max()
+    mid = pts.mean(axis=0)
+    ax.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
+    ax.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
+    ax.set_zlim(mid[2] - span / 4, mid[2] + span / 4)
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title(title or kite.name)
+    return fig
+
+
+def spanwise_figure(kite, result, title=None):
+    """Γ, α_eff and c_l along the span, one line per surface (y, or z for a fin)."""
+    from .geometry import surface_slices
+
+    fig = _figure(figsize=(8, 7))
+    axes = [fig.add_subplot(3, 1, i + 1) for i in range(3)]
+    ac = np.asarray(result.ac)
+    for s in kite.spec.surfaces:
+        sl = surface_slices(kite.spec)[s.name]
+        coord = ac[sl, 2] if s.vertical else ac[sl, 1]
+        lab = f"{s.name} ({'z' if s.vertical else 'y'})"
+        axes[0].plot(coord, np.asarray(result.gamma)[sl], marker=".", label=lab)
+        axes[1].plot(coord, np.degrees(np.asarray(result.alpha_eff)[sl]), marker=".", label=lab)
+        axes[2].plot(coord, np.asarray(result.cl)[sl], marker=".", label=lab)
+    for ax, lab in zip(axes, ("Γ [m²/s]", "α_eff [deg]", "c_l"), strict=True):
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("spanwise position [m]")
+    axes[0].set_title(title or kite.name)
+    fig.tight_layout()
+    return fig
+
+
+def polar_figure(alpha_deg, series: dict, references: dict | None = None, title=""):
+    """CL(α) and CD(α): ``series`` {label: (CL, CD)}, ``references`` likewise (dashed)."""
+    fig = _figure(figsize=(9, 4))
+    a1, a2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for lab, (cl, cd) in series.items():
+        a1.plot(alpha_deg, cl, marker="o", ms=3, label=lab)
+        a2.plot(alpha_deg, cd, marker="o", ms=3, label=lab)
+    for lab, (cl, cd) in (references or {}).items():
+        a1.plot(alpha_deg, cl, "k--", lw=1, label=lab)
+        a2.plot(alpha_deg, cd, "k--", lw=1, label=lab)
+    a1.set_xlabel("α [deg]")
+    a1.set_ylabel("CL")
+    a2.set_xlabel("α [deg]")
+    a2.set_ylabel("CD")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def downwash_figure(x, eps_deg, rolled_deg=None, title=""):
+    """Downwash angle against distance, with the rolled-up estimate."""
+    fig = _figure(figsize=(6, 4))
+    ax = fig.add_subplot()
+    ax.plot(x, eps_deg, marker="o", ms=3, label="awevsm (distributed trailing vortices)")
+    if rolled_deg is not None:
+        ax.plot(x, rolled_deg, "k--", label="rolled-up horseshoe (closed form)")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("ε [deg]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def moments_figure(rows, without: str, title=""):
+    """Cm (and CL) against α with and without a surface (thesis §3.4)."""
+    a = [r["alpha_deg"] for r in rows]
+    fig = _figure(figsize=(9, 4))
+    a1, a2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for w, style in (("with", "-o"), ("without", "--s")):
+        a1.plot(a, [r[f"CL_{w}"] for r in rows], style, ms=3, label=f"{w} {without}")
+        a2.plot(a, [r[f"Cm_{w}"] for r in rows], style, ms=3, label=f"{w} {without}")
+    a1.set_ylabel("CL")
+    a2.set_ylabel("Cm")
+    for ax in (a1, a2):
+        ax.set_xlabel("α [deg]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
