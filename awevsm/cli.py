@@ -199,6 +199,16 @@ def _build_parser() -> argparse.ArgumentParser:
     from . import cli_stability
 
     cli_stability.add_parsers(sub, common)
+    p_val = sub.add_parser(
+        "validate",
+        help="reproduce the thesis' validation build-up and write a report",
+        description="Run the validation cases (elliptic wing vs analytic, dihedral Clβ, downwash, tail "
+        "moments, VSM vs AVL, full kite, trim) and write DIR/report.md with tables and PNG figures. "
+        "Exit status 1 if a case fails.",
+    )
+    p_val.add_argument("--out", default="validation", metavar="DIR", help="output folder (default ./validation)")
+    p_val.add_argument("--quick", action="store_true", help="fewer points per case (for tests)")
+    p_val.add_argument("--case", action="append", default=None, metavar="NAME", help="run only this case (repeatable)")
     return parser
 
 
@@ -481,6 +491,36 @@ def _cmd_sweep(args) -> int:
     return _report_not_converged(points)
 
 
+def _cmd_validate(args) -> int:
+    from tqdm import tqdm
+
+    from . import validate
+
+    names = args.case or list(validate.CASES)
+    for n in names:
+        if n not in validate.CASES:
+            raise awevsm.InputError("--case", n, f"one of {list(validate.CASES)}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise awevsm.InputError("--out", args.out, "a folder (or a path that does not exist yet)")
+    with tqdm(total=len(names), desc="awevsm validate", unit="case", file=sys.stderr, disable=not sys.stderr.isatty()) as bar:
+
+        def progress(name):
+            if bar.n < bar.total and name != names[0]:
+                bar.update(1)
+            bar.set_postfix_str(name)
+            if bar.disable:
+                print(f"awevsm validate: {name} ...", file=sys.stderr, flush=True)
+
+        results = validate.run(out, names, quick=args.quick, progress=progress)
+        bar.update(bar.total - bar.n)
+    width = max(len(c.title) for c in results)
+    for c in results:
+        print(f"{c.title:<{width}}  {'pass' if c.passed else 'FAIL'}  ({c.seconds:.1f} s)")
+    print(f"report: {out / 'report.md'}")
+    return 0 if all(c.passed for c in results) else 1
+
+
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
@@ -499,6 +539,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "solve":
             return _cmd_solve(args)
+        if args.command == "validate":
+            return _cmd_validate(args)
         if args.command in ("derivatives", "downwash", "moments"):
             from . import cli_stability
 

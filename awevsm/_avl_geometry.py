@@ -1,0 +1,91 @@
+"""Convert an awevsm kite (parametric surfaces) into the AVL harness' description.
+
+Each AVL surface gets a section at every awevsm panel edge on its right half (or along
+a fin), with one spanwise vortex between consecutive sections: AVL's strips are then
+exactly awevsm's panels. This matters where surfaces meet, because both codes size the
+core of the vortices seen from another surface by the strip width (AVL: VRCOREW = 2).
+Mirrored surfaces need an even panel count (an edge on y = 0).
+"""
+
+import numpy as np
+
+from awevsm.geometry import _parametric_sections
+
+
+def avl_surfaces(kite, nchord=12, fine_nspan=None):
+    """``fine_nspan``: instead of awevsm's strips, AVL's own converged lattice with that
+    many cosine-spaced strips per surface (half), on the planform's own sections."""
+    out = []
+    for s in kite.spec.surfaces:
+        assert s.kind == "parametric", "explicit surfaces are not converted"
+        p = kite.params[s.name]
+        if fine_nspan:
+            t = (
+                np.sin(0.5 * np.pi * np.linspace(0, 1, 17))
+                if s.planform == "elliptic"
+                else np.array([0.0, 1.0])
+            )
+            le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, t))
+            chord = np.maximum(chord, 1e-3 * chord.max())
+            secs = [
+                dict(
+                    xle=float(le[i, 0]),
+                    yle=float(le[i, 1]),
+                    zle=float(le[i, 2]),
+                    chord=float(chord[i]),
+                    ainc_deg=float(np.rad2deg(twist[i])),
+                )
+                for i in range(t.size)
+            ]
+            # AVL stops the process (exit 0!) when Nspan < number of section intervals.
+            out.append(
+                dict(
+                    name=s.name,
+                    nchord=nchord,
+                    nspan=max(fine_nspan, 2 * (t.size - 1)),
+                    sspace=1.0,
+                    yduplicate=0.0 if s.mirror else None,
+                    sections=secs,
+                )
+            )
+            continue
+        edge_t, _ = s.stations()
+        if s.mirror:
+            assert s.panels % 2 == 0, "use an even panel count for AVL comparisons"
+            edge_t = edge_t[edge_t >= -1e-12]
+            edge_t[0] = 0.0
+        le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, edge_t))
+        chord = np.maximum(chord, 1e-3 * chord.max())  # AVL needs a non-zero tip chord
+        secs = [
+            dict(
+                xle=float(le[i, 0]),
+                yle=float(le[i, 1]),
+                zle=float(le[i, 2]),
+                chord=float(chord[i]),
+                ainc_deg=float(np.rad2deg(twist[i])),
+                nspan=1,
+                sspace=0.0,
+            )
+            for i in range(edge_t.size)
+        ]
+        out.append(
+            dict(name=s.name, nchord=nchord, nspan=None, yduplicate=0.0 if s.mirror else None, sections=secs)
+        )
+    return out
+
+
+def avl_run(kite, alpha_deg, beta_deg=0.0, nchord=12, fine_nspan=None):
+    from awevsm._avl import avl_derivatives
+
+    import awevsm
+
+    ref = awevsm.reference_values(kite)
+    return avl_derivatives(
+        avl_surfaces(kite, nchord, fine_nspan),
+        float(ref["area"]),
+        float(ref["chord"]),
+        float(ref["span"]),
+        [float(x) for x in ref["point"]],
+        alpha_deg,
+        beta_deg,
+    )

@@ -1,0 +1,354 @@
+"""``awevsm validate``: the thesis' validation build-up on the built-in kites.
+
+Each case computes awevsm's numbers beside a reference (analytic, the closed form, or
+AVL through ``optvl`` where it is installed), checks them against a documented
+tolerance and returns a table, a figure and a pass/fail verdict. :func:`run` writes
+``report.md`` and the PNG figures into a folder. The library does not print; progress
+goes through an optional callback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import plots
+from .aero import solve
+from .downwash import downwash_angle, rolled_up_downwash
+from .kitefile import apply_overrides, load_kite
+from .solver import SolverOptions
+from .stability import stability_derivatives
+from .state import State
+
+__all__ = ["Case", "run", "CASES"]
+
+
+@dataclasses.dataclass
+class Case:
+    name: str
+    title: str
+    passed: bool
+    tolerance: str
+    header: list
+    rows: list
+    figure: object = None
+    notes: str = ""
+    seconds: float = 0.0
+
+
+def _md_table(header, rows):
+    def fmt(v):
+        if isinstance(v, bool):
+            return "pass" if v else "**FAIL**"
+        if isinstance(v, float):
+            return f"{v:.5g}"
+        return str(v)
+
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(fmt(v) for v in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def _with_panels(kite, n):
+    s = dataclasses.replace(kite.spec.surfaces[0], panels=n)
+    return dataclasses.replace(
+        kite, spec=dataclasses.replace(kite.spec, surfaces=(s,) + kite.spec.surfaces[1:])
+    )
+
+
+def _avl():
+    try:
+        import importlib
+
+        importlib.import_module("optvl")
+    except Exception:  # noqa: BLE001 - optional peer code
+        return None
+    from . import _avl_bridge
+
+    return _avl_bridge
+
+
+# ----------------------------------------------------------------------------- cases
+
+
+def case_elliptic(quick=False) -> Case:
+    """Elliptic AR 16 wing against the analytic lifting line (thesis §3.2)."""
+    kite = load_kite("elliptic-ar16")
+    AR = 16.0
+    ws = (4, 7, 10) if quick else range(4, 11)
+    rows, ok = [], True
+    a_deg, cl_v, cl_l, cl_a, cd_v, cd_l, cd_a = [], [], [], [], [], [], []
+    for w in ws:
+        st = State.from_velocity([45.0, 0.0, float(w)])
+        a = float(st.alpha)
+        CLa = 2 * np.pi * a / (1 + 2 / AR)
+        CDa = CLa**2 / (np.pi * AR)
+        llt = solve(kite, st, SolverOptions(model="LLT", filaments=3))
+        vsm = solve(kite, st, SolverOptions(model="VSM"))
+        e = float(vsm.CL) ** 2 / (np.pi * AR * float(vsm.CD))
+        p_llt = abs(float(llt.CL) / CLa - 1) < 2e-3 and abs(float(llt.CD) / CDa - 1) < 1e-2
+        p_vsm = abs(e - 1) < 1e-2 and abs(float(vsm.CL) / CLa - 1) < 3e-2
+        ok &= p_llt and p_vsm and bool(llt.converged) and bool(vsm.converged)
+        rows.append(
+            [
+                w,
+                math.degrees(a),
+                CLa,
+                float(llt.CL),
+                float(vsm.CL),
+                CDa,
+                float(llt.CD),
+                float(vsm.CD),
+                e,
+                p_llt and p_vsm,
+            ]
+        )
+        a_deg.append(math.degrees(a))
+        cl_v.append(float(vsm.CL))
+        cl_l.append(float(llt.CL))
+        cl_a.append(CLa)
+        cd_v.append(float(vsm.CD))
+        cd_l.append(float(llt.CD))
+        cd_a.append(CDa)
+    fig = plots.polar_figure(
+        np.array(a_deg),
+        {"VSM": (cl_v, cd_v), "LLT": (cl_l, cd_l)},
+        {"analytic LLT": (cl_a, cd_a)},
+        "Elliptic AR 16, 31 sections",
+    )
+    return Case(
+        "elliptic", "Elliptic wing, AR 16, against the analytic lifting line", ok,
+        "LLT: CL within 0.2 %, CDi within 1 %; VSM: Oswald e within 1 % of 1, CL within 3 %",
+        ["w [m/s]", "α [deg]", "CL analytic", "CL LLT", "CL VSM", "CDi analytic", "CD LLT", "CD VSM", "e VSM", "verdict"],
+        rows, fig,
+        "Vx = 45 m/s, wind z-component w. The VSM lifts ≈1.8 % less than the lifting line: its 3/4-chord "
+        "condition is a lifting-surface correction.",
+    )  # fmt: skip
+
+
+def case_dihedral(quick=False) -> Case:
+    """Clβ against dihedral (thesis Table 2), beside AVL where installed."""
+    base = load_kite("elliptic-ar16")
+    avl = _avl()
+    opts = SolverOptions(wake="body")
+    rows, ok, clb = [], True, []
+    st = State.create(math.radians(2.0), airspeed=45.0)
+    for dih in (5.0, 7.0, 9.0):
+        k = apply_overrides(base, [f"wing.dihedral_deg={dih}"])
+        d = stability_derivatives(k, st, opts).as_dict()
+        clb.append(d["Clb"])
+        if avl is not None:
+            ref = avl.derivatives(k, 2.0)["Clb"]
+            good = abs(d["Clb"] / ref - 1) < 0.10
+        else:
+            ref, good = float("nan"), True
+        ok &= good
+        rows.append([dih, d["Clb"], ref, d["Cnb"], d["CYb"], good])
+    mono = clb[0] > clb[1] > clb[2]
+    ok &= mono
+    rows.append(["monotone", "", "", "", "", mono])
+    fig = plots._figure(figsize=(5, 3.5))
+    ax = fig.add_subplot()
+    ax.plot([5, 7, 9], clb, "o-", label="awevsm VSM")
+    if avl is not None:
+        ax.plot([5, 7, 9], [r[2] for r in rows[:3]], "k--s", label="AVL (optvl)")
+    ax.set_xlabel("dihedral [deg]")
+    ax.set_ylabel("Clβ [1/rad]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return Case(
+        "dihedral", "Dihedral effect Clβ (thesis Table 2 geometry)", ok,
+        "Clβ within 10 % of AVL; monotone in dihedral" + ("" if avl else " (AVL not installed: monotonicity only)"),
+        ["dihedral [deg]", "Clβ awevsm", "Clβ AVL", "Cnβ", "CYβ", "verdict"], rows, fig,
+        "Body-axis wake (AVL's model); elliptic AR 16, 31 panels, α = 2°.",
+    )  # fmt: skip
+
+
+def case_downwash(quick=False) -> Case:
+    """Downwash in the symmetry plane against the rolled-up closed form (thesis Fig. 4)."""
+    k = load_kite("elliptic-ar16")
+    cr = float(k.params["wing"]["root_chord"])
+    st = State.create(math.radians(5.0), airspeed=45.0)
+    opts = SolverOptions(wake="body")
+    xc = np.array([0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 40.0, 150.0])
+    pts = np.stack([cr / 4 + cr * xc, 0 * xc, 0 * xc], 1)
+    eps = np.asarray(downwash_angle(k, st, pts, options=opts))
+    CL = float(solve(k, st, opts).CL)
+    ref = rolled_up_downwash(cr * xc, 0 * xc, CL, 16.0, 16.0)
+    ratio = eps / ref
+    near_ok = bool(np.all(np.abs(ratio[xc <= 1.0] - 1) < 0.10))
+    far_ok = abs(eps[-1] / (2 * CL / (np.pi * 16)) - 1) < 0.02
+    rows = [
+        [x, math.degrees(e), math.degrees(r), q - 1] for x, e, r, q in zip(xc, eps, ref, ratio, strict=True)
+    ]
+    fig = plots.downwash_figure(
+        cr * xc, np.degrees(eps), np.degrees(ref), "Elliptic AR 16, α = 5°, symmetry plane"
+    )
+    return Case(
+        "downwash", "Downwash behind the elliptic wing", near_ok and far_ok,
+        "within 10 % of the rolled-up estimate up to 1 chord; far wake within 2 % of the flat-wake value 2CL/(πAR)",
+        ["x / c_root", "ε awevsm [deg]", "ε rolled-up [deg]", "relative difference"], rows, fig,
+        "Beyond ~1.5 chords awevsm's flat, distributed wake gives more downwash than the rolled-up pair "
+        "(+12 % at 2 chords, +24 % far away, the ratio tending to π²/8): the thesis saw the same divergence.",
+    )  # fmt: skip
+
+
+def case_tail_moments(quick=False) -> Case:
+    """Wing + HT moments against the wing alone (thesis §3.4)."""
+    k = load_kite("elliptic-ar16-ht")
+    w = k.without("ht")
+    alphas = [0.0, 2.0, 4.0, 6.0, 8.0]
+    rows = []
+    for a in alphas:
+        st = State.create(math.radians(a), airspeed=30.0)
+        r1, r0 = solve(k, st), solve(w, st)
+        rows.append(
+            {
+                "alpha_deg": a,
+                "CL_with": float(r1.CL),
+                "CL_without": float(r0.CL),
+                "Cm_with": float(r1.Cm),
+                "Cm_without": float(r0.Cm),
+            }
+        )
+    dcm = np.diff([r["Cm_with"] - r["Cm_without"] for r in rows])
+    ok = bool(np.all(dcm < 0))
+    fig = plots.moments_figure(rows, "ht", "elliptic-ar16-ht")
+    table = [[r["alpha_deg"], r["CL_with"], r["CL_without"], r["Cm_with"], r["Cm_without"]] for r in rows]
+    return Case(
+        "tail", "Moments with and without the horizontal tail", ok,
+        "the tail's nose-down moment grows with α (ΔCm decreasing)",
+        ["α [deg]", "CL with HT", "CL wing", "Cm with HT", "Cm wing"], table, fig,
+        "Moment reference point: wing-root leading edge.",
+    )  # fmt: skip
+
+
+def case_avl_forces(quick=False) -> Case:
+    """Wing + HT + VT forces and derivatives against AVL (thesis §3.5, VSM vs VLM)."""
+    avl = _avl()
+    k = load_kite("elliptic-ar16-tails")
+    if avl is not None:
+        k = avl._even(k)  # AVL mirrors half-surfaces: a panel edge on y = 0 (32 wing panels)
+    opts = SolverOptions(wake="body")
+    alphas = [0.0, 2.0, 4.0, 6.0] if not quick else [2.0]
+    rows, ok = [], True
+    cl_v, cl_a = [], []
+    for a in alphas:
+        r = solve(k, State.create(math.radians(a), airspeed=30.0), opts)
+        ref = avl.forces(k, a) if avl else None
+        cl_v.append(float(r.CL))
+        cl_a.append(ref["CL"] if ref else float("nan"))
+        good = True if ref is None else abs(float(r.CL) - ref["CL"]) <= 0.03 * max(abs(ref["CL"]), 0.05)
+        ok &= good
+        rows.append(
+            [
+                a,
+                float(r.CL),
+                ref["CL"] if ref else float("nan"),
+                float(r.Cm),
+                ref["Cm"] if ref else float("nan"),
+                good,
+            ]
+        )
+    fig = plots.polar_figure(
+        np.array(alphas),
+        {"awevsm VSM": (cl_v, [r[3] for r in rows])},
+        {"AVL": (cl_a, [r[4] for r in rows])} if avl else None,
+        "elliptic-ar16-tails: CL and Cm (right)",
+    )
+    fig.axes[1].set_ylabel("Cm")
+    return Case(
+        "vlm", "VSM against a vortex lattice (AVL) on the full kite", ok,
+        "CL within 3 % of AVL" + ("" if avl else " (AVL not installed: not compared)"),
+        ["α [deg]", "CL awevsm", "CL AVL", "Cm awevsm", "Cm AVL", "verdict"], rows, fig,
+        "Body-axis wake; AVL strips = awevsm panels (both give vortices seen from another surface a core of 2 strip widths).",
+    )  # fmt: skip
+
+
+def case_full_kite(quick=False) -> Case:
+    """The full kite with the vertical tail: static stability and symmetry."""
+    k = load_kite("elliptic-ar16-tails")
+    st = State.create(math.radians(4.0), airspeed=30.0)
+    d = stability_derivatives(k, st)
+    v = d.as_dict()
+    r0 = solve(k, st)
+    sym = max(abs(float(r0.CY)), abs(float(r0.Cl)), abs(float(r0.Cn))) < 1e-12
+    checks = [
+        ("Cmα < 0 (pitch stable)", v["Cma"], v["Cma"] < 0),
+        ("Cnβ > 0 (weathercock stable)", v["Cnb"], v["Cnb"] > 0),
+        ("CYβ < 0", v["CYb"], v["CYb"] < 0),
+        ("Clp < 0 (roll damping)", v["Clp"], v["Clp"] < 0),
+        ("Cmq < 0 (pitch damping)", v["Cmq"], v["Cmq"] < 0),
+        ("Cnr < 0 (yaw damping)", v["Cnr"], v["Cnr"] < 0),
+        (
+            "β = 0 symmetric: |CY|,|Cl|,|Cn| < 1e-12",
+            max(abs(float(r0.CY)), abs(float(r0.Cl)), abs(float(r0.Cn))),
+            sym,
+        ),
+        ("static margin (of c_ref)", float(d.static_margin), float(d.static_margin) > 0),
+    ]
+    fig = plots.geometry_figure(k)
+    return Case(
+        "fullkite", "Full kite with the oversized elliptic fin", all(c[2] for c in checks), "signs of a statically stable, damped kite",
+        ["check", "value", "verdict"], [list(c) for c in checks], fig,
+        "AD through the implicit solve (jax.jacfwd); the fin root stands on a tailplane panel edge.",
+    )  # fmt: skip
+
+
+def case_trim(quick=False) -> Case:
+    """Circular-flight trim with both tethers (thesis §4, Table 3)."""
+    try:
+        from . import trim as _trim
+    except ImportError as exc:  # pragma: no cover - trim is part of the package
+        return Case("trim", "Circular-flight trim", False, "trim converges", ["error"], [[str(exc)]])
+    return _trim.validation_case(quick=quick)
+
+
+CASES = {
+    "elliptic": case_elliptic,
+    "dihedral": case_dihedral,
+    "downwash": case_downwash,
+    "tail": case_tail_moments,
+    "vlm": case_avl_forces,
+    "fullkite": case_full_kite,
+    "trim": case_trim,
+}
+
+
+def run(out_dir, cases=None, quick=False, progress=None) -> list[Case]:
+    """Run the validation cases and write ``out_dir/report.md`` and ``out_dir/*.png``.
+
+    ``progress(name)`` is called before each case (the CLI shows it).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for name in cases or CASES:
+        if progress:
+            progress(name)
+        t0 = time.perf_counter()
+        case = CASES[name](quick=quick)
+        case.seconds = time.perf_counter() - t0
+        if case.figure is not None:
+            case.figure.savefig(out / f"{case.name}.png", dpi=110)
+        results.append(case)
+    lines = ["# awevsm validation report", ""]
+    lines += ["| case | verdict | tolerance | time [s] |", "|---|---|---|---|"]
+    lines += [
+        f"| {c.title} | {'pass' if c.passed else '**FAIL**'} | {c.tolerance} | {c.seconds:.1f} |"
+        for c in results
+    ]
+    for c in results:
+        lines += ["", f"## {c.title}: {'pass' if c.passed else 'FAIL'}", "", f"Tolerance: {c.tolerance}.", ""]
+        lines += [_md_table(c.header, c.rows), ""]
+        if c.notes:
+            lines += [c.notes, ""]
+        if c.figure is not None:
+            lines += [f"![{c.name}]({c.name}.png)", ""]
+    (out / "report.md").write_text("\n".join(lines))
+    return results
