@@ -110,30 +110,66 @@ def induction_matrix(
     """
     if filaments not in (3, 5):
         raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
-    p = _split(points, 1)
-    a, b = _split(panels.A, 0), _split(panels.B, 0)
-    e, e_te = _split(panels.edges, 0), _split(panels.edges_te, 0)
-    d = tuple(wake_dir[i] for i in range(3))
-    d_bound = (core * panels.chord)[None, :]
-    d_edge = (core * panels.edge_chord)[None, :]
+    # Squared cores; the kernels only need δ².
+    d2_bound = ((core * panels.chord) ** 2)[None, :]
+    d2_edge = ((core * panels.edge_chord) ** 2)[None, :]
     if point_surface is not None and core_cross > 0.0:
         ps = np.asarray(point_surface)[:, None]
         cross_b = jnp.asarray(ps != np.asarray(panel_surface)[None, :])
         cross_e = jnp.asarray(ps != np.asarray(edge_surface)[None, :])
-        d_bound = jnp.sqrt(d_bound**2 + jnp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0))
-        d_edge = jnp.sqrt(d_edge**2 + jnp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0))
-    bound = segment(p, a, b, d_bound)
+        d2_bound = d2_bound + jnp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0)
+        d2_edge = d2_edge + jnp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0)
+    left = np.asarray(left)
+    # Point-to-edge vectors, their norms and unit vectors are computed once per (point,
+    # edge) and shared by the bound vortices (A, B are edges) and the trailing legs.
+    px, py, pz = _split(points, 1)
+    ex, ey, ez = _split(panels.edges, 0)
+    r = (px - ex, py - ey, pz - ez)
+    n = jnp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + _EPS2)
+    u = tuple(c / n for c in r)
+
+    def seg(r1, u1, r2, u2, r0, d2):
+        cx = r1[1] * r2[2] - r1[2] * r2[1]
+        cy = r1[2] * r2[0] - r1[0] * r2[2]
+        cz = r1[0] * r2[1] - r1[1] * r2[0]
+        c2 = cx * cx + cy * cy + cz * cz
+        l2 = d2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2])
+        fac = r0[0] * (u1[0] - u2[0]) + r0[1] * (u1[1] - u2[1]) + r0[2] * (u1[2] - u2[2])
+        k = fac * _INV_FOUR_PI / jnp.sqrt(c2 * c2 + l2 * l2 + _EPS2 * _EPS2)
+        return cx * k, cy * k, cz * k
+
+    def semi(r1, u1, d, d2):
+        cx = d[1] * r1[2] - d[2] * r1[1]
+        cy = d[2] * r1[0] - d[0] * r1[2]
+        cz = d[0] * r1[1] - d[1] * r1[0]
+        c2 = cx * cx + cy * cy + cz * cz
+        k = (
+            (1.0 + d[0] * u1[0] + d[1] * u1[1] + d[2] * u1[2])
+            * _INV_FOUR_PI
+            / jnp.sqrt(c2 * c2 + d2 * d2 + _EPS2 * _EPS2)
+        )
+        return cx * k, cy * k, cz * k
+
+    gl = lambda x: x[:, left]  # noqa: E731
+    gr = lambda x: x[:, left + 1]  # noqa: E731
+    r0 = tuple((panels.B - panels.A)[None, :, i] for i in range(3))
+    bound = seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
     if skip_own_bound:
         off = jnp.asarray(1.0 - np.eye(panels.A.shape[0]))
         bound = tuple(off * x for x in bound)
+    d = tuple(wake_dir[i] for i in range(3))
     if filaments == 5:
-        leg = segment(p, e, e_te, d_edge)
-        semi = semi_infinite(p, e_te, d, d_edge)
-        trail = tuple(leg[i] + semi[i] for i in range(3))
+        tx, ty, tz = _split(panels.edges_te, 0)
+        rt = (px - tx, py - ty, pz - tz)
+        nt = jnp.sqrt(rt[0] * rt[0] + rt[1] * rt[1] + rt[2] * rt[2] + _EPS2)
+        ut = tuple(c / nt for c in rt)
+        leg0 = tuple((panels.edges_te - panels.edges)[None, :, i] for i in range(3))
+        leg = seg(r, u, rt, ut, leg0, d2_edge)
+        sm = semi(rt, ut, d, d2_edge)
+        trail = tuple(leg[i] + sm[i] for i in range(3))
     else:
-        trail = semi_infinite(p, e, d, d_edge)
-    left = np.asarray(left)
-    out = [bound[i] + trail[i][:, left + 1] - trail[i][:, left] for i in range(3)]
+        trail = semi(r, u, d, d2_edge)
+    out = [bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3)]
     return jnp.stack(out, axis=-1)
 
 
