@@ -12,6 +12,17 @@ import numpy as np
 from awevsm.geometry import _parametric_sections
 
 
+def _sections(s, p, t, **extra):
+    """AVL section dicts at the static stations t of surface s."""
+    le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, t))
+    chord = np.maximum(chord, 1e-3 * chord.max())  # AVL needs a non-zero tip chord
+    return [
+        dict(xle=float(le[i, 0]), yle=float(le[i, 1]), zle=float(le[i, 2]), chord=float(chord[i]),
+             ainc_deg=float(np.rad2deg(twist[i])), **extra)
+        for i in range(t.size)
+    ]  # fmt: skip
+
+
 def avl_surfaces(kite, nchord=12, fine_nspan=None):
     """``fine_nspan``: instead of awevsm's strips, AVL's own converged lattice with that
     many cosine-spaced strips per surface (half), on the planform's own sections."""
@@ -19,58 +30,20 @@ def avl_surfaces(kite, nchord=12, fine_nspan=None):
     for s in kite.spec.surfaces:
         assert s.kind == "parametric", "explicit surfaces are not converted"
         p = kite.params[s.name]
+        ydup = 0.0 if s.mirror else None
         if fine_nspan:
-            t = (
-                np.sin(0.5 * np.pi * np.linspace(0, 1, 17))
-                if s.planform == "elliptic"
-                else np.array([0.0, 1.0])
-            )
-            le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, t))
-            chord = np.maximum(chord, 1e-3 * chord.max())
-            secs = [
-                dict(
-                    xle=float(le[i, 0]),
-                    yle=float(le[i, 1]),
-                    zle=float(le[i, 2]),
-                    chord=float(chord[i]),
-                    ainc_deg=float(np.rad2deg(twist[i])),
-                )
-                for i in range(t.size)
-            ]
+            t = np.sin(0.5 * np.pi * np.linspace(0, 1, 17)) if s.planform == "elliptic" else np.array([0.0, 1.0])
             # AVL stops the process (exit 0!) when Nspan < number of section intervals.
-            out.append(
-                dict(
-                    name=s.name,
-                    nchord=nchord,
-                    nspan=max(fine_nspan, 2 * (t.size - 1)),
-                    sspace=1.0,
-                    yduplicate=0.0 if s.mirror else None,
-                    sections=secs,
-                )
-            )
+            nspan = max(fine_nspan, 2 * (t.size - 1))
+            out.append(dict(name=s.name, nchord=nchord, nspan=nspan, sspace=1.0, yduplicate=ydup, sections=_sections(s, p, t)))
             continue
         edge_t, _ = s.stations()
         if s.mirror:
             assert s.panels % 2 == 0, "use an even panel count for AVL comparisons"
             edge_t = edge_t[edge_t >= -1e-12]
             edge_t[0] = 0.0
-        le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, edge_t))
-        chord = np.maximum(chord, 1e-3 * chord.max())  # AVL needs a non-zero tip chord
-        secs = [
-            dict(
-                xle=float(le[i, 0]),
-                yle=float(le[i, 1]),
-                zle=float(le[i, 2]),
-                chord=float(chord[i]),
-                ainc_deg=float(np.rad2deg(twist[i])),
-                nspan=1,
-                sspace=0.0,
-            )
-            for i in range(edge_t.size)
-        ]
-        out.append(
-            dict(name=s.name, nchord=nchord, nspan=None, yduplicate=0.0 if s.mirror else None, sections=secs)
-        )
+        secs = _sections(s, p, edge_t, nspan=1, sspace=0.0)
+        out.append(dict(name=s.name, nchord=nchord, nspan=None, yduplicate=ydup, sections=secs))
     return out
 
 
