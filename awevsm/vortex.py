@@ -150,8 +150,24 @@ def induction_matrix(
         )
         return cx * k, cy * k, cz * k
 
-    gl = lambda x: x[:, left]  # noqa: E731
-    gr = lambda x: x[:, left + 1]  # noqa: E731
+    # Static contiguous runs of edges (one per surface): slices instead of gathers, so
+    # XLA computes each trailing-filament value once.
+    runs = np.split(left, np.nonzero(np.diff(left) != 1)[0] + 1)
+
+    def gl(x):
+        return (
+            jnp.concatenate([x[:, r[0] : r[-1] + 1] for r in runs], axis=1)
+            if len(runs) > 1
+            else x[:, runs[0][0] : runs[0][-1] + 1]
+        )
+
+    def gr(x):
+        return (
+            jnp.concatenate([x[:, r[0] + 1 : r[-1] + 2] for r in runs], axis=1)
+            if len(runs) > 1
+            else x[:, runs[0][0] + 1 : runs[0][-1] + 2]
+        )
+
     r0 = tuple((panels.B - panels.A)[None, :, i] for i in range(3))
     bound = seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
     if skip_own_bound:
