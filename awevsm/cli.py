@@ -17,11 +17,9 @@ import json
 import math
 import os
 import sys
-from functools import partial
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 import awevsm
@@ -196,9 +194,38 @@ def _build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"progress bar on stderr (default: when stderr is a terminal and there are more than {CHUNK} points)",
     )
+    _add_batch_options(p_sweep)
+
+    p_lut = sub.add_parser(
+        "lut",
+        parents=[common],
+        help="write aerodynamic look-up tables (CSV, YAML)",
+        description="Solve the grid alpha x beta x controls and write the coefficient tables. "
+        "--beta takes a LIST here. The format follows the suffix of --out: .csv (one row per "
+        "point) or .yaml/.yml (MegAWES' aero layout); --out may be repeated. Angles in degrees; "
+        'a control\'s values are degrees for model = "polar" controls, the delta C_L otherwise.',
+    )
+    p_lut.add_argument("--alpha", required=True, metavar="LIST", help="angles of attack [deg], increasing")
+    p_lut.add_argument(
+        "--delta",
+        action="append",
+        default=[],
+        metavar="NAME=LIST",
+        help="a control axis, e.g. elevator=-5:5:5 (repeatable)",
+    )
+    p_lut.add_argument(
+        "--out", action="append", required=True, metavar="FILE", help="table file (.csv, .yaml, .yml)"
+    )
+    p_lut.add_argument(
+        "--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar on stderr"
+    )
+    _add_batch_options(p_lut)
     from . import cli_stability
 
     cli_stability.add_parsers(sub, common)
+    from . import avl_export
+
+    avl_export.add_parser(sub)
     p_val = sub.add_parser(
         "validate",
         help="reproduce the thesis' validation build-up and write a report",
@@ -210,6 +237,17 @@ def _build_parser() -> argparse.ArgumentParser:
     p_val.add_argument("--quick", action="store_true", help="fewer points per case (for tests)")
     p_val.add_argument("--case", action="append", default=None, metavar="NAME", help="run only this case (repeatable)")
     return parser
+
+
+def _add_batch_options(p):
+    p.add_argument(
+        "--devices", type=int, default=1, metavar="N",
+        help="split each chunk of points over N devices (default 1; docs/scale.md)",
+    )  # fmt: skip
+    p.add_argument(
+        "--warm-start", dest="warm_start", action="store_true",
+        help="continuation in alpha: start each angle from the previous one's solution (stall)",
+    )  # fmt: skip
 
 
 def _join_negative_values(argv: list[str]) -> list[str]:
@@ -239,11 +277,6 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 # --------------------------------------------------------------------------- solving
-
-
-@partial(jax.jit, static_argnames=("options",))
-def _solve_batch(kite, states, options):
-    return jax.vmap(lambda s: awevsm.solve(kite, s, options))(states)
 
 
 def _setup(args):
@@ -281,34 +314,31 @@ def _point(alpha_deg, beta_deg, airspeed, r, i=None) -> dict:
     return p
 
 
-def _sweep_points(kite, options, alphas_deg, beta_deg, airspeed, rho, rates, progress):
+def _devices(n: int) -> int:
+    avail = jax.device_count()
+    if not 1 <= n <= avail:
+        raise awevsm.InputError("--devices", n, f"an integer in [1, {avail}] (devices available)")
+    return n
+
+
+def _sweep_points(kite, options, alphas_deg, beta_deg, airspeed, rho, rates, progress, devices=1, warm=False):
     from tqdm import tqdm
 
+    from .sweep import grid, sweep
+
     n = len(alphas_deg)
-    chunk = max(1, min(CHUNK, n))
     if progress is None:
         progress = n > CHUNK and sys.stderr.isatty()
-    alphas = np.deg2rad(np.asarray(alphas_deg, dtype=float))
-    points = []
+    states = grid(
+        alpha=np.deg2rad(np.asarray(alphas_deg, dtype=float)), beta=math.radians(beta_deg),
+        airspeed=float(airspeed), rho=float(rho), p=rates[0], q=rates[1], r=rates[2],
+    )  # fmt: skip
     with tqdm(total=n, disable=not progress, file=sys.stderr, unit="pt", desc="awevsm sweep") as bar:
-        for lo in range(0, n, chunk):
-            a = alphas[lo : lo + chunk]
-            m = a.shape[0]
-            if m < chunk:  # pad to the chunk size: one compiled shape for the whole sweep
-                a = np.concatenate([a, np.full(chunk - m, a[-1])])
-            states = awevsm.State(
-                alpha=jnp.asarray(a),
-                beta=jnp.full(chunk, math.radians(beta_deg)),
-                airspeed=jnp.full(chunk, float(airspeed)),
-                rho=jnp.full(chunk, float(rho)),
-                rates=jnp.tile(jnp.asarray(rates, dtype=float), (chunk, 1)),
-                controls=jnp.zeros((chunk, 0)),
-            )
-            r = jax.device_get(_solve_batch(kite, states, options))
-            for j in range(m):
-                points.append(_point(alphas_deg[lo + j], beta_deg, airspeed, r, j))
-            bar.update(m)
-    return points
+        r = sweep(
+            kite, states, options, chunk=CHUNK, devices=_devices(devices), warm_start=warm,
+            distributions=False, progress=bar.update,
+        )  # fmt: skip
+    return [_point(a, beta_deg, airspeed, r, j) for j, a in enumerate(alphas_deg)]
 
 
 # --------------------------------------------------------------------------- output
@@ -475,7 +505,10 @@ def _cmd_sweep(args) -> int:
     alphas = parse_list(args.alpha, "--alpha")
     kite, options, beta_deg, rates = _setup(args)
     plot = _check_plot_path(args.plot) if args.plot else None
-    points = _sweep_points(kite, options, alphas, beta_deg, args.airspeed, args.rho, rates, args.progress)
+    points = _sweep_points(
+        kite, options, alphas, beta_deg, args.airspeed, args.rho, rates, args.progress,
+        args.devices, args.warm_start,
+    )  # fmt: skip
     if args.json:
         print(_dump_json({"kite": kite.name, "model": options.model, "points": points}))
     elif args.csv:
@@ -489,6 +522,54 @@ def _cmd_sweep(args) -> int:
         except (OSError, ValueError) as exc:
             raise awevsm.InputError("--plot", args.plot, f"a writable image path ({exc})") from None
     return _report_not_converged(points)
+
+
+def _cmd_lut(args) -> int:
+    from tqdm import tqdm
+
+    from . import lut
+
+    alphas = parse_list(args.alpha, "--alpha")
+    betas = parse_list(args.beta, "--beta")
+    kite, options, _, rates = _setup(argparse.Namespace(**{**vars(args), "beta": "0"}))
+    controls = {}
+    for item in args.delta:
+        name, eq, text = item.partition("=")
+        name = name.strip()
+        if not eq or name not in kite.controls:
+            raise awevsm.InputError(
+                "--delta", item, f"NAME=LIST with NAME one of {list(kite.controls)}" if kite.controls else
+                "nothing: the kite has no controls",
+            )  # fmt: skip
+        if name in controls:
+            raise awevsm.InputError("--delta", item, f"one --delta per control ({name} given twice)")
+        controls[name] = parse_list(text, f"--delta {name}")
+    outs = [Path(o) for o in args.out]
+    for o in outs:
+        lut._format_of(o)  # checks the suffix before solving
+        parent = o.parent if str(o.parent) else Path(".")
+        if o.is_dir() or not parent.is_dir():
+            raise awevsm.InputError("--out", str(o), "a file path in an existing directory")
+    n = len(alphas) * len(betas) * math.prod(len(v) for v in controls.values())
+    progress = args.progress if args.progress is not None else (n > CHUNK and sys.stderr.isatty())
+    with tqdm(total=n, disable=not progress, file=sys.stderr, unit="pt", desc="awevsm lut") as bar:
+        table = lut.build_table(
+            kite, alphas, betas, controls, airspeed=args.airspeed, rho=args.rho, rates=rates, options=options,
+            warm_start=args.warm_start, chunk=CHUNK, devices=_devices(args.devices), progress=bar.update,
+        )  # fmt: skip
+    for o in outs:
+        try:
+            table.write(o)
+        except OSError as exc:
+            raise awevsm.InputError("--out", str(o), f"a writable path ({exc})") from None
+        print(f"wrote {o} ({n} points, axes {', '.join(table.axes)})")
+    sys.stdout.flush()
+    bad = int(np.sum(table.data["converged"] == 0))
+    if bad:
+        msg = f"awevsm: warning: {bad} of {n} points did not converge (converged = 0 in the table)"
+        print(msg, file=sys.stderr)
+        return EXIT_NOT_CONVERGED
+    return EXIT_OK
 
 
 def _cmd_validate(args) -> int:
@@ -539,12 +620,18 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "solve":
             return _cmd_solve(args)
+        if args.command == "export-avl":
+            from . import avl_export
+
+            return avl_export.run(args)
         if args.command == "validate":
             return _cmd_validate(args)
         if args.command in ("derivatives", "downwash", "moments"):
             from . import cli_stability
 
             return cli_stability.run(args, _setup, parse_list, _dump_json, _check_plot_path)
+        if args.command == "lut":
+            return _cmd_lut(args)
         return _cmd_sweep(args)
     except awevsm.InputError as exc:
         print(f"awevsm: error: {_one_line(exc)}", file=sys.stderr)

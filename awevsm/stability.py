@@ -103,6 +103,12 @@ def stability_derivatives(kite: Kite, state: State, options: SolverOptions = Sol
     the solution serves every input direction. Exact to rounding. Jitted once per kite
     structure and options.
     """
+    names = tuple(getattr(kite, "controls", ()))
+    if state.controls.shape[-1] != len(names):
+        if state.controls.shape[-1] != 0:
+            from .errors import InputError
+
+            raise InputError("controls", state.controls.shape[-1], f"{len(names)} values, one per control {list(names)}")
+        state = dataclasses.replace(state, controls=jnp.zeros(len(names)))  # controls at neutral
     d = _derivatives(kite, state, options)
-    names = getattr(kite, "controls", ())
     return dataclasses.replace(d, controls=tuple(names))
