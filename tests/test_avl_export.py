@@ -109,6 +109,7 @@ def test_rectangular_ar10_matches_avl_run_and_awevsm(tmp_path):
     assert rel(got["CLa"], awevsm_cla(kite)) < 0.03
 
 
+@pytest.mark.slow
 def test_elliptic_tails_matches_avl_run_and_awevsm(tmp_path):
     # avl_run needs an edge on y = 0 (even panel counts) and knows no controls: the
     # built-in kite with a 32-panel wing and without its controls is the same geometry.

@@ -75,14 +75,17 @@ def _assert_smooth(fun, lo, hi):
         assert c / f > 1.5, name  # the largest step shrinks with the sampling: no spike
 
 
+@pytest.mark.slow
 def test_smooth_as_tailplane_crosses_wing_wake_plane():
     _assert_smooth(lambda z: coeffs(KITE, SMOOTH, z=z)[:3], -0.3, 0.3)
 
 
+@pytest.mark.slow
 def test_smooth_as_fin_root_moves_across_tailplane():
     _assert_smooth(lambda y: coeffs(KITE, SMOOTH, y=y)[:3], -0.4, 0.4)
 
 
+@pytest.mark.slow
 def test_tails_kite_ad_matches_fd_with_rotation():
     st = awevsm.State.create(np.deg2rad(4.0), 0.03, 30.0, rates=(0.04, -0.02, 0.03))
     opts = awevsm.SolverOptions(tol=1e-15, max_iter=40)

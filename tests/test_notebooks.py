@@ -39,6 +39,7 @@ def test_the_three_notebooks_are_there():
         assert sum("assert " in c.source for c in code) >= 3, f"{p.name} should assert its numbers"
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(TIMEOUT)  # the whole notebook (pytest-timeout); nbclient's is per cell
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path, monkeypatch):
