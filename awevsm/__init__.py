@@ -21,6 +21,7 @@ from .kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # n
 from .solver import SolverOptions, Status  # noqa: E402
 from .stability import Derivatives, stability_derivatives  # noqa: E402
 from .state import State  # noqa: E402
+from .sweep import grid, sweep  # noqa: E402  (the function shadows the module name)
 
 __version__ = "0.1.0"
 
@@ -43,4 +44,6 @@ __all__ = [
     "solve",
     "stability_derivatives",
     "sweep_alpha",
+    "grid",
+    "sweep",
 ]

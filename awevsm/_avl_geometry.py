@@ -48,9 +48,8 @@ def avl_surfaces(kite, nchord=12, fine_nspan=None):
 
 
 def avl_run(kite, alpha_deg, beta_deg=0.0, nchord=12, fine_nspan=None):
-    from awevsm._avl import avl_derivatives
-
     import awevsm
+    from awevsm._avl import avl_derivatives
 
     ref = awevsm.reference_values(kite)
     return avl_derivatives(

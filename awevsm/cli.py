@@ -223,9 +223,10 @@ def _build_parser() -> argparse.ArgumentParser:
     from . import cli_stability
 
     cli_stability.add_parsers(sub, common)
-    from . import avl_export
+    from . import avl_export, trim_cli
 
     avl_export.add_parser(sub)
+    trim_cli.add_trim_parser(sub)
     p_val = sub.add_parser(
         "validate",
         help="reproduce the thesis' validation build-up and write a report",
@@ -620,6 +621,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "solve":
             return _cmd_solve(args)
+        if args.command == "trim":
+            from . import trim_cli
+
+            return trim_cli.trim_command(args)
         if args.command == "export-avl":
             from . import avl_export
 

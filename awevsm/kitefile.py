@@ -32,7 +32,9 @@ from .polars import THIN, AirfoilTable, PolarSet, load_airfoil
 
 __all__ = ["load_kite", "parse_kite", "builtin_kites", "apply_overrides"]
 
-_TOP_KEYS = {"name", "description", "notes", "reference", "surfaces", "controls"}
+_TOP_KEYS = {"name", "description", "notes", "reference", "surfaces", "controls", "mass", "tether"}
+_MASS_KEYS = {"mass", "cg", "inertia", "inertia_products"}
+_TETHER_KEYS = {"attachment", "length", "EA", "diameter", "mass_per_length", "cd"}
 _CONTROL_KEYS = {"name", "surface", "kind", "span", "chord_fraction", "model"}
 _REF_KEYS = {"area", "span", "chord", "point"}
 _COMMON = {"name", "panels", "spacing", "mirror", "airfoil", "vertical"}
@@ -286,6 +288,46 @@ def _parse_controls(data: dict, specs: list[SurfaceSpec], src: str) -> tuple[Con
     return tuple(out)
 
 
+def _parse_mass_tether(data: dict, params: dict, source: str):
+    """``[mass]`` and ``[tether]`` (docs/trim.md): stored as ``params["mass"]`` and
+    ``params["tether"]`` (differentiable, overridable as ``mass.mass`` etc.)."""
+    for table, keys in (("mass", _MASS_KEYS), ("tether", _TETHER_KEYS)):
+        if table not in data:
+            continue
+        t = data[table]
+        if not isinstance(t, dict):
+            raise InputError(table, t, "a table", source)
+        _check_keys(t, keys, f"{table}.", source)
+        if table in params:
+            raise InputError(
+                f"[{table}]",
+                "a surface of that name",
+                f"no surface named {table!r} when [{table}] is given",
+                source,
+            )
+        out = {}
+        w = f"{table}."
+        if table == "mass":
+            out["mass"] = _number(t, "mass", w, source, lo=0.0, lo_open=True)
+            out["cg"] = _vector(t, "cg", w, source)
+            inertia = _vector(t, "inertia", w, source)
+            if np.any(inertia <= 0):
+                raise InputError(
+                    f"{w}inertia", inertia.tolist(), "three moments of inertia > 0 [kg m²]", source
+                )
+            out["inertia"] = inertia
+            out["inertia_products"] = _vector(t, "inertia_products", w, source, (0.0, 0.0, 0.0))
+        else:
+            out["attachment"] = _vector(t, "attachment", w, source)
+            for k in ("length", "EA"):
+                if k in t:
+                    out[k] = _number(t, k, w, source, lo=0.0, lo_open=True)
+            for k in ("diameter", "mass_per_length", "cd"):
+                if k in t:
+                    out[k] = _number(t, k, w, source, lo=0.0)
+        params[table] = {k: jnp.asarray(v, dtype=float) for k, v in out.items()}
+
+
 def parse_kite(
     data: dict, source: str = "<dict>", base: Path | None = None, airfoils: dict | None = None
 ) -> Kite:
@@ -326,6 +368,7 @@ def parse_kite(
     if not isinstance(name, str):
         raise InputError("name", name, "a string", source)
     controls = _parse_controls(data, specs, source)
+    _parse_mass_tether(data, params, source)
     spec = KiteSpec(name=name, surfaces=tuple(specs), controls=controls)
     polars = PolarSet.build([tables[a] for a in spec.airfoil_names])
     problems = polar_control_problems(spec, polars)
@@ -373,7 +416,7 @@ _FILE_NAMES = {
     "twist": "twist_deg",
     "incidence": "incidence_deg",
 }
-_POSITIVE = {"span", "root_chord", "chord"}
+_POSITIVE = {"span", "root_chord", "chord", "mass", "inertia", "length", "EA"}
 
 
 def apply_overrides(kite: Kite, overrides: list[str]) -> Kite:

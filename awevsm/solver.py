@@ -55,6 +55,15 @@ class SolverOptions:
         tol: convergence tolerance on the scaled residual ‖F‖∞ / (V c).
         max_iter: iteration limit.
         relax: relaxation factor ω of the fixed-point fallback.
+        linear_solve: how the Newton step and the implicit-derivative tangent solve
+            ``J x = b``: ``"lu"`` (LAPACK through ``jnp.linalg.solve`` and
+            ``jax.scipy.linalg.lu_factor``, the default) or ``"gauss"`` (Gaussian
+            elimination with partial pivoting in plain ``jax.lax`` ops, no LAPACK
+            custom call). A batch sharded over several CPU devices can deadlock inside
+            the batched LAPACK LU (its kernel waits on the intra-op thread pool that
+            the other devices' programs occupy); ``"gauss"`` avoids it. It picks the
+            same pivots and agrees with ``"lu"`` to rounding (about 1e-15 relative),
+            but it is slower on one device (docs/scale.md).
     """
 
     model: str = "VSM"
@@ -65,6 +74,7 @@ class SolverOptions:
     tol: float = 1e-12
     max_iter: int = 60
     relax: float = 0.1
+    linear_solve: str = "lu"
 
     def __post_init__(self):
         if self.model not in ("VSM", "LLT"):
@@ -83,6 +93,8 @@ class SolverOptions:
             raise InputError("max_iter", self.max_iter, "an integer ≥ 1")
         if not (0.0 < self.relax <= 1.0):
             raise InputError("relax", self.relax, "0 < relax ≤ 1")
+        if self.linear_solve not in ("lu", "gauss"):
+            raise InputError("linear_solve", self.linear_solve, '"lu" or "gauss"')
 
 
 @jax.tree_util.register_dataclass
@@ -156,6 +168,74 @@ def jacobian(static: _Static, gamma, theta):
 _STEPS = jnp.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
 
 
+def gauss_lu_factor(A):
+    """LU factorisation with partial pivoting of A (n, n) in plain ``jax.lax`` ops.
+
+    Returns ``(lu, perm)``: ``lu`` packs the unit lower factor (below the diagonal) and
+    the upper factor; ``perm`` (n,) is the row order, ``A[perm] = L U``. The pivot of
+    column k is the first largest |entry| on or below the diagonal (LAPACK's choice).
+    One ``fori_loop`` over the columns, each step an O(n²) masked update; no LAPACK
+    custom call, so it is safe in programs sharded over several CPU devices.
+    """
+    n = A.shape[-1]
+    idx = jnp.arange(n)
+
+    def step(k, carry):
+        M, perm = carry
+        col = jax.lax.dynamic_index_in_dim(M, k, axis=1, keepdims=False)
+        p = jnp.argmax(jnp.where(idx >= k, jnp.abs(col), -1.0))
+        rk = jax.lax.dynamic_index_in_dim(M, k, axis=0, keepdims=False)
+        rp = M[p]
+        M = jnp.where((idx == k)[:, None], rp[None, :], jnp.where((idx == p)[:, None], rk[None, :], M))
+        perm = jnp.where(idx == k, perm[p], jnp.where(idx == p, perm[k], perm))
+        below = idx > k
+        col = jnp.where(idx == p, rk[k], jnp.where(idx == k, rp[k], col))  # column k after the swap
+        lk = jnp.where(below, col / rp[k], 0.0)
+        uk = jnp.where(idx > k, rp, 0.0)
+        M = jnp.where(below[:, None] & (idx == k)[None, :], lk[:, None], M - lk[:, None] * uk[None, :])
+        return M, perm
+
+    return jax.lax.fori_loop(0, n, step, (A, idx))
+
+
+def gauss_lu_solve(lu_perm, b):
+    """Solve ``A x = b`` (b (n,)) from :func:`gauss_lu_factor`'s ``(lu, perm)``."""
+    lu, perm = lu_perm
+    n = lu.shape[-1]
+    idx = jnp.arange(n)
+
+    def forward(k, y):  # unit lower triangle, column by column
+        lk = jax.lax.dynamic_index_in_dim(lu, k, axis=1, keepdims=False)
+        return y - jnp.where(idx > k, lk, 0.0) * y[k]
+
+    def backward(i, y):  # upper triangle, last column first
+        k = n - 1 - i
+        uk = jax.lax.dynamic_index_in_dim(lu, k, axis=1, keepdims=False)
+        xk = y[k] / uk[k]
+        return jnp.where(idx == k, xk, jnp.where(idx < k, y - uk * xk, y))
+
+    y = jax.lax.fori_loop(0, n, forward, b[perm])
+    return jax.lax.fori_loop(0, n, backward, y)
+
+
+def _lu_factor(options: SolverOptions, J):
+    if options.linear_solve == "gauss":
+        return gauss_lu_factor(J)
+    return jsl.lu_factor(J)
+
+
+def _lu_solve(options: SolverOptions, lu, b):
+    if options.linear_solve == "gauss":
+        return gauss_lu_solve(lu, b)
+    return jsl.lu_solve(lu, b)
+
+
+def _linear_solve(options: SolverOptions, J, b):
+    if options.linear_solve == "gauss":
+        return gauss_lu_solve(gauss_lu_factor(J), b)
+    return jnp.linalg.solve(J, b)
+
+
 def _scale(theta):
     vmax = jnp.max(jnp.sqrt(jnp.sum(theta["v_cp"] ** 2, -1)))
     return vmax * jnp.max(theta["chord"])
@@ -173,7 +253,7 @@ def _newton(static: _Static, theta, gamma0):
     def body(carry):
         g, f, k, _ = carry
         J = jacobian(static, g, theta)
-        step = jnp.linalg.solve(J, -f)
+        step = _linear_solve(opts, J, -f)
         cand = g[None, :] + _STEPS[:, None] * step[None, :]
         fc = jax.vmap(F)(cand)
         phi0 = jnp.sum(f * f)
@@ -209,8 +289,8 @@ def _root_jvp(static, primals, tangents):
     dtheta, _ = tangents
     gamma, aux = _root(static, theta, gamma0)
     _, dF = jax.jvp(lambda th: residual(static, gamma, th), (theta,), (dtheta,))
-    lu = jsl.lu_factor(jacobian(static, gamma, theta))
-    dgamma = -jsl.lu_solve(lu, dF)
+    lu = _lu_factor(static.options, jacobian(static, gamma, theta))
+    dgamma = -_lu_solve(static.options, lu, dF)
     return (gamma, aux), (dgamma, jnp.zeros_like(aux))
 
 

@@ -23,9 +23,33 @@ import awevsm
 KITE = {
     "reference": {"area": 10.0, "span": 10.0, "chord": 1.0, "point": [0.5, 0.0, 0.0]},
     "surfaces": [
-        {"name": "wing", "planform": "tapered", "span": 10.0, "root_chord": 1.3, "tip_chord": 0.7, "dihedral_deg": 4.0, "panels": 30},
-        {"name": "ht", "planform": "rectangular", "span": 3.0, "root_chord": 0.6, "origin": [5.0, 0.0, 1.0], "panels": 12},
-        {"name": "vt", "planform": "tapered", "span": 1.2, "root_chord": 0.7, "tip_chord": 0.4, "origin": [4.9, 0.0, 1.0], "vertical": True, "panels": 8},
+        {
+            "name": "wing",
+            "planform": "tapered",
+            "span": 10.0,
+            "root_chord": 1.3,
+            "tip_chord": 0.7,
+            "dihedral_deg": 4.0,
+            "panels": 30,
+        },
+        {
+            "name": "ht",
+            "planform": "rectangular",
+            "span": 3.0,
+            "root_chord": 0.6,
+            "origin": [5.0, 0.0, 1.0],
+            "panels": 12,
+        },
+        {
+            "name": "vt",
+            "planform": "tapered",
+            "span": 1.2,
+            "root_chord": 0.7,
+            "tip_chord": 0.4,
+            "origin": [4.9, 0.0, 1.0],
+            "vertical": True,
+            "panels": 8,
+        },
     ],
     "controls": [
         {"name": "elevator", "surface": "ht"},
@@ -79,19 +103,27 @@ def main():
         s = state(i)
         x0 = jnp.concatenate([jnp.stack([s.alpha, s.beta]), s.rates, s.controls])
         h = 1e-6
-        cols = [(coeffs(x0.at[k].add(h), i) - coeffs(x0.at[k].add(-h), i)) / (2 * h) for k in range(x0.shape[0])]
+        cols = [
+            (coeffs(x0.at[k].add(h), i) - coeffs(x0.at[k].add(-h), i)) / (2 * h) for k in range(x0.shape[0])
+        ]
         return jnp.stack(cols, -1)
 
     t_fd = median_ms(fd_jac, max(5, args.reps // 5))
     print("# Stability Jacobian benchmark")
-    print(f"jax {jax.__version__}, {platform.machine()}, {len(jax.devices())} CPU device(s); machine shared with other jobs: compare ratios, not absolute times")
+    print(
+        f"jax {jax.__version__}, {platform.machine()}, {len(jax.devices())} CPU device(s); machine shared with other jobs: compare ratios, not absolute times"
+    )
     print(f"kite: wing+HT+VT, {kite.spec.n_panels} panels, controls {kite.controls}")
     print()
     print("| quantity | time [ms] | relative to one solve |")
     print("|---|---:|---:|")
     print(f"| one VSM solve | {t_solve:.3f} | 1.00 |")
-    print(f"| full Jacobian 6 × {5 + nc} (stability + body axes, jacfwd) | {t_jac:.3f} | {t_jac / t_solve:.2f} |")
-    print(f"| BASELINE: central differences, {2 * (5 + nc)} solves (stability axes only) | {t_fd:.3f} | {t_fd / t_solve:.2f} |")
+    print(
+        f"| full Jacobian 6 × {5 + nc} (stability + body axes, jacfwd) | {t_jac:.3f} | {t_jac / t_solve:.2f} |"
+    )
+    print(
+        f"| BASELINE: central differences, {2 * (5 + nc)} solves (stability axes only) | {t_fd:.3f} | {t_fd / t_solve:.2f} |"
+    )
     print()
     print(f"first call (compile): solve {first_solve:.2f} s, derivatives {first_jac:.2f} s")
 

@@ -1,0 +1,901 @@
+"""Generalised trim of a kite on a steady circle (the thesis' §4), with the VSM.
+
+The equations, frames and the default initial guess are written out in
+``docs/trim.md``; this docstring is the short version.
+
+**Frames.**
+
+* Rotating frame R, origin at the kite's centre of gravity (CG), turning with the kite
+  at Ω = U0/R0 about the circle axis: ``x_R`` along the CG's flight velocity, ``y_R``
+  radially outward (from the circle axis to the CG), ``z_R = x_R × y_R`` along the
+  circle axis, pointing to the ground station's side (the kite's "down"). The kite
+  turns left: the circle centre lies on its left wing side, ω = −Ω ẑ_R.
+* Body frame B (flight mechanics: x forward, y right, z down) = R pitched by the
+  prescribed pitch angle θ about ``y_R`` (nose up positive):
+  ``x_B = cos θ x_R − sin θ z_R``, ``z_B = sin θ x_R + cos θ z_R``. No roll, no yaw
+  relative to R (the thesis' "rotation matrix with just the pitch angle").
+* awevsm geometry axes K (x aft, y right, z up): ``v_B = diag(−1, 1, −1) v_K``.
+* Ground frame G (gravity form): x_G downwind, z_G up. The circle axis
+  ``a = −ẑ_R = (cos β_e, 0, sin β_e)`` has the elevation β_e; the CG sits at azimuth φ
+  on the circle (φ = 0: the top).
+
+**Unknowns** (six): ``U0`` the CG's speed along the circle [m/s] (Ω = U0/R0; it is the
+airspeed when there is no wind), ``R0`` the circle radius [m], ``ε_t`` the tether
+deformation (end-to-end distance / unstretched length − 1), and the ΔC_L inputs of
+the elevator, ailerons and rudder (the kite's ``delta_cl`` controls).
+
+**Equations** (six): forces in R and moments about the CG in B,
+
+    F_aero + F_tether + F_centrifugal + F_gravity = 0,
+    M_aero + r_att × F_tether − ω × (I ω) = 0,
+
+with the aerodynamic terms from the VSM (``awevsm.solve`` about the CG, with the
+rotation as body rates p̂ = p b/2V, q̂ = q c/2V, r̂ = r b/2V), ``F_centrifugal =
+m U0²/R0 ŷ_R`` and the tether from the attachment point to the ground station on the
+circle axis. ``gravity=False`` is the thesis' form: no gravity, no mean elevation (the
+wind blows along the circle axis). ``gravity=True`` keeps gravity, the elevation β_e
+and the azimuth φ (a quasi-steady snapshot at that point of the circle).
+
+**Solver.** jaxopt's Levenberg–Marquardt with the Jacobian from ``jax.jacfwd``
+through the VSM (``materialize_jac=True``, LU), on unknowns scaled by the initial
+guess, until the scaled residual ‖r‖∞ ≤ ``tol``. The root is wrapped in
+``jax.lax.custom_root`` with an exact LU tangent solve, so trim sensitivities come from
+the implicit function theorem in forward (``jax.jacfwd``) and reverse (``jax.grad``)
+mode. jaxopt is imported only inside the functions (it warns at import).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import warnings
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .aero import solve as _vsm_solve
+from .errors import InputError
+from .geometry import Kite, reference_values
+from .solver import SolverOptions
+from .state import State
+from .tether import LumpedOptions, TetherProperties, lumped_tether, simple_tether
+
+__all__ = [
+    "TrimConditions",
+    "TrimOptions",
+    "TrimResult",
+    "UNKNOWNS",
+    "mass_properties",
+    "trim",
+    "trim_residual",
+    "trim_breakdown",
+    "initial_guess",
+    "trim_sensitivities",
+    "linear_stability",
+    "Stability",
+    "scale_surface_area",
+    "residual_jacobian",
+    "parameter_value",
+    "SENSITIVITY_PARAMETERS",
+    "STABILITY_STATES",
+    "validation_case",
+]
+
+#: Names of the six unknowns, in the order of ``TrimResult.x``.
+UNKNOWNS = ("U0", "R0", "eps_t", "elevator", "aileron", "rudder")
+
+G0 = 9.80665
+_D = jnp.array([-1.0, 1.0, -1.0])  # geometry axes K ↔ body axes B (diagonal)
+
+
+def _jaxopt():
+    """Import jaxopt with its import-time DeprecationWarning silenced (here only)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        warnings.simplefilter("ignore", FutureWarning)
+        import jaxopt
+    return jaxopt
+
+
+# --------------------------------------------------------------------- inputs
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class TrimConditions:
+    """Operating point of the trim (arrays: differentiable pytree leaves).
+
+    Attributes:
+        pitch: prescribed pitch angle θ of the body relative to the rotating frame
+            (rotation about y_R, nose up positive) [rad].
+        wind: wind speed W [m/s], uniform. Along the circle axis in the thesis' form;
+            horizontal (x_G) in the gravity form.
+        rho: air density [kg/m³].
+        tether: the line (:class:`~awevsm.tether.TetherProperties`); its ``length`` is
+            the unstretched length L0.
+        g: gravitational acceleration [m/s²] (gravity form only).
+        elevation: circle-axis elevation β_e [rad] (gravity form only).
+        azimuth: position φ of the CG on the circle, 0 at the top [rad] (gravity form).
+    """
+
+    pitch: jax.Array
+    wind: jax.Array
+    rho: jax.Array
+    tether: TetherProperties
+    g: jax.Array
+    elevation: jax.Array
+    azimuth: jax.Array
+
+    @staticmethod
+    def create(
+        kite: Kite | None = None,
+        pitch: float = 0.0,
+        wind: float = 15.0,
+        rho: float = 1.225,
+        tether: TetherProperties | dict | None = None,
+        g: float = G0,
+        elevation: float = 0.4696,
+        azimuth: float = 0.0,
+    ) -> TrimConditions:
+        """Checked constructor. The tether line defaults to the kite's ``[tether]``
+        table (``length``, ``EA``, ``diameter``, ``mass_per_length``, ``cd``); keys
+        given in ``tether`` (a dict) override it. Defaults: θ = 0, W = 15 m/s, ρ = 1.225,
+        β_e = 0.4696 rad (26.9°, MegAWES' ``circle_simInput.yaml``)."""
+        for name, v, lo in (("pitch", pitch, None), ("wind", wind, 0.0), ("rho", rho, 0.0), ("g", g, 0.0)):
+            if isinstance(v, jax.core.Tracer):
+                continue
+            v = float(v)
+            if not np.isfinite(v) or (lo is not None and (v < lo or (name == "rho" and v <= 0))):
+                raise InputError(name, v, "a finite number" + (" ≥ 0" if lo is not None else ""))
+        if not isinstance(pitch, jax.core.Tracer) and abs(float(pitch)) > np.pi / 3:
+            raise InputError("pitch", float(pitch), "|θ| ≤ 60° (radians in the Python API)")
+        if not isinstance(tether, TetherProperties):
+            line = dict(kite.params.get("tether", {})) if kite is not None else {}
+            line.pop("attachment", None)
+            line = {k: float(v) for k, v in line.items()}
+            line.update(tether or {})
+            missing = {"length", "EA", "diameter", "mass_per_length"} - set(line)
+            if missing:
+                raise InputError(
+                    "tether", sorted(missing),
+                    "the line properties in the kite file's [tether] table or in tether={...}",
+                )  # fmt: skip
+            tether = TetherProperties.create(**line)
+        f = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
+        return TrimConditions(f(pitch), f(wind), f(rho), tether, f(g), f(elevation), f(azimuth))
+
+    def replace(self, **kw) -> TrimConditions:
+        """A copy with fields replaced (``tether_length=…`` etc. set the line's fields)."""
+        line = {k[7:]: v for k, v in kw.items() if k.startswith("tether_")}
+        kw = {k: jnp.asarray(v, dtype=float) for k, v in kw.items() if not k.startswith("tether_")}
+        if line:
+            kw["tether"] = self.tether.replace(**line)
+        return dataclasses.replace(self, **kw)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrimOptions:
+    """Static options of the trim (changing one recompiles).
+
+    Attributes:
+        tether: ``"simple"`` (straight elastic line) or ``"lumped"`` (MegAWES'
+            quasi-static lumped-mass tether).
+        gravity: False: the thesis' form (no gravity, no mean elevation); True: with
+            gravity, the elevation and the azimuth of :class:`TrimConditions`.
+        tether_drag: the simple tether carries the aerodynamic drag of the straight line
+            (moment balance about the ground station; the quarter rule). The lumped
+            tether always has drag (set ``cd = 0`` to remove it).
+        solver: the VSM's :class:`~awevsm.solver.SolverOptions` (``model="VSM"``).
+        controls: the kite's control names used as the elevator, aileron and rudder
+            unknowns; any other control is held at 0.
+        tol: convergence tolerance on the scaled residual ‖r‖∞ (forces / q S,
+            moments / q S b or q S c).
+        max_iter: Levenberg–Marquardt iteration limit.
+        lumped: :class:`~awevsm.tether.LumpedOptions`.
+    """
+
+    tether: str = "simple"
+    gravity: bool = False
+    tether_drag: bool = True
+    solver: SolverOptions = SolverOptions()
+    controls: tuple[str, str, str] = ("elevator", "aileron", "rudder")
+    tol: float = 1e-10
+    max_iter: int = 30
+    lumped: LumpedOptions = LumpedOptions()
+
+    def __post_init__(self):
+        if self.tether not in ("simple", "lumped"):
+            raise InputError("tether", self.tether, '"simple" or "lumped"')
+        if not isinstance(self.gravity, bool):
+            raise InputError("gravity", self.gravity, "True or False")
+        if len(self.controls) != 3:
+            raise InputError("controls", self.controls, "three names: elevator, aileron, rudder")
+        if not (0.0 < self.tol < 1e-3):
+            raise InputError("tol", self.tol, "0 < tol < 1e-3")
+        if not (isinstance(self.max_iter, int) and self.max_iter >= 1):
+            raise InputError("max_iter", self.max_iter, "an integer ≥ 1")
+
+
+def mass_properties(kite: Kite) -> dict:
+    """The kite's ``[mass]`` table and attachment point as arrays.
+
+    Returns ``mass`` [kg], ``cg`` (3,) geometry axes [m], ``inertia`` (3, 3) about the
+    CG in body axes (x forward, y right, z down) [kg m²] built from ``Ixx, Iyy, Izz``
+    and the products ``Ixy, Ixz, Iyz`` (``I = [[Ixx, −Ixy, −Ixz], …]``), and
+    ``attachment`` (3,) geometry axes [m].
+    """
+    m = kite.params.get("mass")
+    if m is None:
+        raise InputError("mass", None, f"a [mass] table in the kite file ({kite.name!r} has none)")
+    t = kite.params.get("tether")
+    if t is None or "attachment" not in t:
+        raise InputError(
+            "tether.attachment", None, f"a [tether] table with attachment ({kite.name!r} has none)"
+        )
+    ix, iy, iz = m["inertia"][0], m["inertia"][1], m["inertia"][2]
+    pxy, pxz, pyz = m["inertia_products"][0], m["inertia_products"][1], m["inertia_products"][2]
+    inertia = jnp.stack(
+        [jnp.stack([ix, -pxy, -pxz]), jnp.stack([-pxy, iy, -pyz]), jnp.stack([-pxz, -pyz, iz])]
+    )
+    return dict(mass=m["mass"], cg=m["cg"], inertia=inertia, attachment=t["attachment"])
+
+
+def _control_indices(kite: Kite, options: TrimOptions) -> tuple[int, int, int]:
+    names = kite.controls
+    out = []
+    for role, name in zip(("elevator", "aileron", "rudder"), options.controls, strict=True):
+        if name not in names:
+            raise InputError(
+                f"controls ({role})", name,
+                f"one of the kite's controls {list(names)} (add [[controls]] with model \"delta_cl\")",
+            )  # fmt: skip
+        out.append(names.index(name))
+    for i in out:
+        if kite.spec.controls[i].model != "delta_cl":
+            raise InputError(
+                f"controls[{i}].model", kite.spec.controls[i].model, '"delta_cl" for a trim control'
+            )
+    return tuple(out)
+
+
+# --------------------------------------------------------------------- results
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class TrimResult:
+    """Outcome of :func:`trim`. Scalars are 0-d arrays.
+
+    Attributes:
+        x: the six unknowns (:data:`UNKNOWNS`): U0 [m/s], R0 [m], ε_t [-], ΔC_L of
+            elevator, ailerons, rudder.
+        converged: scaled residual ≤ tol, aerodynamics and tether converged.
+        residual: scaled residual ‖r‖∞; ``residual_vector`` (6,) the residual.
+        iterations: Levenberg–Marquardt iterations.
+        forces: rotating-frame forces [N], (3,) each: ``aero``, ``tether``,
+            ``centrifugal``, ``gravity``, ``total``.
+        moments: moments about the CG in body axes [N m]: ``aero``, ``tether``,
+            ``inertial`` (−ω × Iω), ``total``.
+        alpha, beta, airspeed: the apparent wind at the CG [rad, rad, m/s].
+        omega: Ω = U0/R0 [rad/s]; ``rates`` (p̂, q̂, r̂) as given to the VSM.
+        controls: the full control vector given to the VSM (kite order).
+        coefficients: CL, CD, CY, Cl, Cm, Cn about the CG.
+        ground_distance: distance of the circle plane from the ground station along
+            the axis [m]; ``tether_tension`` |F| at the kite [N].
+        tether_positions: lumped tether: kite, particles, ground station relative to
+            the CG, rotating frame [m]; simple: the two ends.
+        aero_converged, tether_converged: the inner solves at the trim.
+        guess: the initial guess used.
+    """
+
+    x: jax.Array
+    converged: jax.Array
+    residual: jax.Array
+    residual_vector: jax.Array
+    iterations: jax.Array
+    forces: dict
+    moments: dict
+    alpha: jax.Array
+    beta: jax.Array
+    airspeed: jax.Array
+    omega: jax.Array
+    rates: jax.Array
+    controls: jax.Array
+    coefficients: dict
+    ground_distance: jax.Array
+    tether_tension: jax.Array
+    tether_positions: jax.Array
+    aero_converged: jax.Array
+    tether_converged: jax.Array
+    guess: jax.Array
+
+    @property
+    def U0(self):
+        return self.x[0]
+
+    @property
+    def R0(self):
+        return self.x[1]
+
+    @property
+    def eps_t(self):
+        return self.x[2]
+
+    def unknowns(self) -> dict[str, float]:
+        """The six unknowns as Python floats, by name."""
+        return {k: float(v) for k, v in zip(UNKNOWNS, np.asarray(self.x), strict=True)}
+
+
+# --------------------------------------------------------------------- physics
+
+
+def _frames(conditions: TrimConditions):
+    """Rotation R←B (columns: body axes in R), wind and gravity in R.
+
+    General form; the thesis' form is the same with g = 0 and β_e = 0 (the wind then
+    blows along the circle axis, (0, 0, −W) in R, for any azimuth).
+    """
+    th = conditions.pitch
+    c, s = jnp.cos(th), jnp.sin(th)
+    z = 0.0 * th
+    C = jnp.stack([jnp.stack([c, z, s]), jnp.stack([z, z + 1, z]), jnp.stack([-s, z, c])])
+    be, ph = conditions.elevation, conditions.azimuth
+    cb, sb, cp, sp = jnp.cos(be), jnp.sin(be), jnp.cos(ph), jnp.sin(ph)
+    wind = conditions.wind * jnp.stack([sb * sp, -sb * cp, -cb])
+    grav = conditions.g * jnp.stack([cb * sp, -cb * cp, sb])
+    return C, wind, grav
+
+
+def _effective(conditions: TrimConditions, options: TrimOptions):
+    """Fold the static flags into the conditions, so that one compiled program serves
+    all forms: the thesis' form is the general form with g = 0 and β_e = 0, and the
+    simple tether without drag is the one with C_D,t = 0."""
+    if not options.gravity:
+        conditions = dataclasses.replace(
+            conditions, g=0.0 * conditions.g, elevation=0.0 * conditions.elevation
+        )
+        options = dataclasses.replace(options, gravity=True)
+    if options.tether == "simple" and not options.tether_drag:
+        # The straight line's drag vanishes with its drag coefficient.
+        conditions = dataclasses.replace(conditions, tether=conditions.tether.replace(cd=0.0))
+        options = dataclasses.replace(options, tether_drag=True)
+    return conditions, options
+
+
+def _state(kite_ref, conditions, C, wind_R, omega_R, U0, controls):
+    """VSM state from the apparent wind at the CG and the rotation."""
+    v_air_R = wind_R - jnp.stack([U0, 0.0 * U0, 0.0 * U0])
+    v_air_K = _D * (C.T @ v_air_R)
+    V = jnp.sqrt(jnp.sum(v_air_K**2))
+    alpha = jnp.arctan2(v_air_K[2], v_air_K[0])
+    beta = jnp.arctan2(-v_air_K[1], jnp.sqrt(v_air_K[0] ** 2 + v_air_K[2] ** 2))
+    w_B = C.T @ omega_R
+    ref = reference_values(kite_ref)
+    rates = jnp.stack([w_B[0] * ref["span"], w_B[1] * ref["chord"], w_B[2] * ref["span"]]) / (2 * V)
+    return State(alpha=alpha, beta=beta, airspeed=V, rho=conditions.rho, rates=rates, controls=controls), ref
+
+
+def _full_controls(kite: Kite, u, idx):
+    return jnp.zeros(len(kite.controls)).at[jnp.asarray(idx)].set(u)
+
+
+def trim_breakdown(kite: Kite, conditions: TrimConditions, x, options: TrimOptions = TrimOptions()) -> dict:
+    """All terms of the balance at the unknowns ``x`` (6,), unscaled, plus the scaled
+    residual ``"r"`` (6,). Forces in the rotating frame, moments in body axes about
+    the CG. Pure and differentiable; :func:`trim_residual` returns ``"r"``."""
+    conditions, options = _effective(conditions, options)
+    idx = _control_indices(kite, options)
+    mp = mass_properties(kite)
+    m, cg, inertia, att = mp["mass"], mp["cg"], mp["inertia"], mp["attachment"]
+    U0, R0, eps = x[0], x[1], x[2]
+    u = _full_controls(kite, x[3:6], idx)
+    C, wind_R, grav_R = _frames(conditions)
+    Omega = U0 / R0
+    omega_R = jnp.stack([0.0 * Omega, 0.0 * Omega, -Omega])
+
+    # Aerodynamics about the CG.
+    kite_cg = kite.replace(**{"reference.point": cg})
+    state, ref = _state(kite_cg, conditions, C, wind_R, omega_R, U0, u)
+    res = _vsm_solve(kite_cg, state, options.solver)
+    f_aero = C @ (_D * res.force)
+    m_aero = _D * res.moment
+
+    # Tether: attachment point, ground station on the circle axis.
+    line = conditions.tether
+    r_att_B = _D * (att - cg)
+    a_R = C @ r_att_B
+    L_t = line.length * (1.0 + eps)
+    arg = L_t**2 - a_R[0] ** 2 - (R0 + a_R[1]) ** 2
+    arg = jnp.maximum(arg, (1e-2 * L_t) ** 2)  # keeps a wild iterate finite
+    d_c = a_R[2] + jnp.sqrt(arg)
+    ground = jnp.stack([0.0 * R0, -R0, d_c])
+    p_kite = a_R - ground
+    if options.tether == "simple":
+        f_teth = simple_tether(p_kite, line, omega_R, wind_R, conditions.rho, drag=options.tether_drag)
+        t_conv = jnp.asarray(True)
+        t_pos = jnp.stack([a_R, ground])
+    else:
+        lt = lumped_tether(p_kite, line, omega_R, wind_R, grav_R, conditions.rho, options.lumped)
+        f_teth = lt.force
+        t_conv = lt.converged
+        t_pos = lt.positions + ground[None, :]
+    m_teth = jnp.cross(r_att_B, C.T @ f_teth)
+
+    f_cf = jnp.stack([0.0 * U0, m * U0**2 / R0, 0.0 * U0])
+    f_grav = m * grav_R
+    w_B = C.T @ omega_R
+    m_in = -jnp.cross(w_B, inertia @ w_B)
+
+    f_tot = f_aero + f_teth + f_cf + f_grav
+    m_tot = m_aero + m_teth + m_in
+    q = 0.5 * conditions.rho * state.airspeed**2
+    qs = q * ref["area"]
+    r = jnp.concatenate([f_tot / qs, m_tot / (qs * jnp.stack([ref["span"], ref["chord"], ref["span"]]))])
+    r = jnp.where(jnp.isfinite(r), r, 1e6)  # never NaN (LM masks branches by products)
+    return dict(
+        r=r, forces=dict(aero=f_aero, tether=f_teth, centrifugal=f_cf, gravity=f_grav, total=f_tot),
+        moments=dict(aero=m_aero, tether=m_teth, inertial=m_in, total=m_tot),
+        state=state, omega=Omega, controls=u, aero=res, ground_distance=d_c,
+        tether_tension=jnp.sqrt(jnp.sum(f_teth**2)), tether_positions=t_pos, tether_converged=t_conv,
+    )  # fmt: skip
+
+
+def trim_residual(kite: Kite, conditions: TrimConditions, x, options: TrimOptions = TrimOptions()):
+    """Scaled residual (6,) of the trim equations at the unknowns ``x`` (6,):
+    rotating-frame forces / (q S), body moments / (q S b), (q S c), (q S b), with
+    q = ½ρV² at the CG's airspeed."""
+    return trim_breakdown(kite, conditions, x, options)["r"]
+
+
+# --------------------------------------------------------------------- guess
+
+
+def _guess(kite: Kite, conditions: TrimConditions, options: TrimOptions):
+    """The documented default initial guess (docs/trim.md, "Initial guess").
+
+    Steady straight flight at the prescribed pitch, controls 0, no rotation: the
+    inflow angle γ = atan(W/U0) solves tan γ = C_D,tot/C_L at α = θ + γ (5 fixed-point
+    steps from γ = 0.1), with C_D,tot the kite's C_D plus the quarter-rule tether drag
+    ``C_D,t d L0 / (4 S)``; U0 = W/tan γ. The tether takes the aerodynamic force along
+    the axis, ``F_ax = q S (C_L cos γ + C_D sin γ)``, and the centrifugal force
+    (minus gravity's radial part) radially: ``T R0 / L0 = m U0²/R0``,
+    ``T sqrt(1 − (R0/L0)²) = F_ax``, solved by 5 fixed-point steps; ε_t = T/EA.
+    The same guess serves both tether models and both forms (gravity's axial and radial
+    parts enter F_ax and the radial balance).
+    """
+    conditions, options = _effective(conditions, options)
+    mp = mass_properties(kite)
+    m = mp["mass"]
+    kite_cg = kite.replace(**{"reference.point": mp["cg"]})
+    ref = reference_values(kite_cg)
+    line = conditions.tether
+    th, rho = conditions.pitch, conditions.rho
+    C, wind_R, grav_R = _frames(conditions)
+    w_ax = -wind_R[2]  # wind component through the circle
+    w_ax = jnp.maximum(w_ax, 1e-3)
+    cd_t = line.cd * line.diameter * line.length / (4 * ref["area"])
+
+    def aero(gamma):
+        st = State(alpha=th + gamma, beta=0.0 * th, airspeed=jnp.asarray(50.0), rho=rho)
+        r = _vsm_solve(kite_cg, st, options.solver)
+        return r.CL, r.CD
+
+    def step(_, carry):
+        gamma, _, _ = carry
+        cl, cd = aero(gamma)
+        gamma = jnp.clip(jnp.arctan2(cd + cd_t, jnp.maximum(cl, 0.05)), 0.01, 1.2)
+        return gamma, cl, cd
+
+    # One VSM solve per step (a single copy in the compiled program).
+    gamma, cl, cd = jax.lax.fori_loop(0, 5, step, (jnp.asarray(0.1) + 0.0 * th, 0.0 * th, 0.0 * th))
+    U0 = w_ax / jnp.tan(gamma)
+    q = 0.5 * rho * (U0**2 + w_ax**2)
+    f_ax = q * ref["area"] * (jnp.maximum(cl, 0.05) * jnp.cos(gamma) + (cd + cd_t) * jnp.sin(gamma))
+    f_ax = f_ax - m * grav_R[2]
+    L = line.length
+
+    def rstep(_, carry):
+        R0, T = carry
+        R0 = jnp.sqrt(jnp.maximum(m * U0**2 + m * grav_R[1] * R0, 1e-6) * L / T)
+        R0 = jnp.minimum(R0, 0.9 * L)
+        T = f_ax / jnp.sqrt(1 - (R0 / L) ** 2)
+        return R0, T
+
+    R0, T = jax.lax.fori_loop(0, 5, rstep, (0.2 * L, f_ax))
+    eps = T / line.EA
+    return jax.lax.stop_gradient(jnp.stack([U0, R0, eps, 0.0 * U0, 0.0 * U0, 0.0 * U0]))
+
+
+def initial_guess(kite: Kite, conditions: TrimConditions, options: TrimOptions = TrimOptions()):
+    """The default initial guess (6,) of :func:`trim` (see :func:`_guess`)."""
+    _control_indices(kite, options)
+    conditions, options = _effective(conditions, options)
+    return _guess_jit(kite, conditions, options)
+
+
+_guess_jit = jax.jit(_guess, static_argnames=("options",))
+
+
+# --------------------------------------------------------------------- solve
+
+
+@functools.cache
+def _lm_class():
+    return _jaxopt().LevenbergMarquardt
+
+
+def _scale(x0):
+    s = jnp.abs(x0)
+    floor = jnp.array([1.0, 1.0, 1e-6, 0.1, 0.1, 0.1])
+    return jax.lax.stop_gradient(jnp.maximum(s, floor).at[3:].set(0.1))
+
+
+def _root(kite, conditions, options, x0):
+    """Solve r(x) = 0 with jaxopt LM inside ``jax.lax.custom_root``."""
+    LM = _lm_class()
+    s = _scale(x0)
+
+    def f(z):
+        return trim_residual(kite, conditions, z * s, options)
+
+    def solve(fun, z0):
+        lm = LM(
+            residual_fun=fun, maxiter=options.max_iter, tol=options.tol, solver="lu",
+            materialize_jac=True, implicit_diff=False, unroll=False, jit=True,
+            damping_parameter=1e-8,
+        )  # fmt: skip
+
+        # jaxopt's init_state/update in our own while loop: it stops on the residual's
+        # ∞-norm (jaxopt's LM stops on ‖Jᵀr‖₂) and skips ``run``'s unrolled first step,
+        # which would put three more copies of the VSM into the compiled program.
+        def cond(c):
+            _, st = c
+            return (st.iter_num < options.max_iter) & (jnp.max(jnp.abs(st.residual)) > options.tol)
+
+        def body(c):
+            z, st = c
+            return tuple(lm.update(z, st))
+
+        z, st = jax.lax.while_loop(cond, body, (z0, lm.init_state(z0)))
+        return z, jnp.stack([jnp.max(jnp.abs(st.residual)), st.iter_num.astype(float)])
+
+    def tangent_solve(g, y):
+        return jnp.linalg.solve(jax.jacfwd(g)(y), y)
+
+    z, aux = jax.lax.custom_root(f, x0 / s, solve, tangent_solve, has_aux=True)
+    return z * s, jax.lax.stop_gradient(aux)
+
+
+@partial(jax.jit, static_argnames=("options",))
+def _trim(kite, conditions, options, x0):
+    x0 = jnp.where(jnp.isnan(x0), _guess(kite, conditions, options), x0)
+    x, aux = _root(kite, conditions, options, x0)
+    b = trim_breakdown(kite, conditions, x, options)
+    res, st = b["aero"], b["state"]
+    resid = jnp.max(jnp.abs(b["r"]))
+    converged = (
+        (resid <= options.tol) & res.status.converged & b["tether_converged"] & jnp.all(jnp.isfinite(x))
+    )
+    return TrimResult(
+        x=x, converged=converged, residual=resid, residual_vector=b["r"],
+        iterations=aux[1].astype(jnp.int32), forces=b["forces"], moments=b["moments"],
+        alpha=st.alpha, beta=st.beta, airspeed=st.airspeed, omega=b["omega"], rates=st.rates,
+        controls=b["controls"], coefficients=res.coefficients(), ground_distance=b["ground_distance"],
+        tether_tension=b["tether_tension"], tether_positions=b["tether_positions"],
+        aero_converged=res.status.converged, tether_converged=b["tether_converged"], guess=x0,
+    )  # fmt: skip
+
+
+def trim(
+    kite: Kite, conditions: TrimConditions, options: TrimOptions = TrimOptions(), guess=None
+) -> TrimResult:
+    """Trim ``kite`` on a steady circle at ``conditions`` (see the module docstring).
+
+    ``guess``: initial unknowns (6,) (default: :func:`initial_guess`). Jitted once per
+    kite structure and ``options``; differentiable w.r.t. the kite's parameters and
+    the conditions by implicit differentiation of the trim root (``jax.jacfwd``,
+    ``jax.grad``). Non-convergence is reported in ``result.converged``, never raised.
+    """
+    _control_indices(kite, options)
+    mass_properties(kite)
+    x0 = jnp.full(6, jnp.nan) if guess is None else jnp.asarray(guess, dtype=float)
+    if x0.shape != (6,):
+        raise InputError("guess", tuple(x0.shape), "six values " + ", ".join(UNKNOWNS))
+    return _trim(kite, *_effective(conditions, options), x0)
+
+
+# --------------------------------------------------------------------- sensitivities
+
+
+def scale_surface_area(kite: Kite, surface: str, area_ratio) -> Kite:
+    """The kite with ``surface``'s area scaled by ``area_ratio`` at constant aspect
+    ratio and planform (span and chords × √ratio). Differentiable in ``area_ratio``."""
+    if surface not in kite.params or surface in ("mass", "tether"):
+        raise InputError("surface", surface, f"one of {[s.name for s in kite.spec.surfaces]}")
+    k = jnp.sqrt(jnp.asarray(area_ratio, dtype=float))
+    p = kite.params[surface]
+    keys = ("span", "root_chord", "tip_chord") if "span" in p else ("chord",)
+    kw = {f"{surface}.{q}": p[q] * k for q in keys}
+    if "leading_edge" in p:  # explicit surface: scale the sections about the root
+        le = p["leading_edge"]
+        kw[f"{surface}.leading_edge"] = le[:1] + (le - le[:1]) * k
+    return kite.replace(**kw)
+
+
+#: Parameters understood by :func:`trim_sensitivities`.
+SENSITIVITY_PARAMETERS = ("wind", "pitch", "mass", "attachment", "tail_area", "tether_length", "rho")
+
+
+def _apply(kite, conditions, name, value, tail="ht"):
+    if name == "wind":
+        return kite, conditions.replace(wind=value)
+    if name == "pitch":
+        return kite, conditions.replace(pitch=value)
+    if name == "rho":
+        return kite, conditions.replace(rho=value)
+    if name == "tether_length":
+        return kite, conditions.replace(tether_length=value)
+    if name == "mass":
+        return kite.replace(**{"mass.mass": value}), conditions
+    if name == "attachment":
+        return kite.replace(**{"tether.attachment": value}), conditions
+    if name == "tail_area":
+        return scale_surface_area(kite, tail, value / _surface_area(kite, tail)), conditions
+    raise InputError("parameter", name, f"one of {list(SENSITIVITY_PARAMETERS)}")
+
+
+def _surface_area(kite, name):
+    from .geometry import build_panels, surface_slices
+
+    panels = build_panels(kite)
+    sl = surface_slices(kite.spec)[name]
+    return jax.lax.stop_gradient(jnp.sum(panels.chord[sl] * panels.width[sl]))
+
+
+def parameter_value(kite: Kite, conditions: TrimConditions, name: str, tail: str = "ht"):
+    """Current value of a :data:`SENSITIVITY_PARAMETERS` entry (SI, radians)."""
+    if name in ("wind", "pitch", "rho"):
+        return getattr(conditions, name)
+    if name == "tether_length":
+        return conditions.tether.length
+    if name == "mass":
+        return kite.params["mass"]["mass"]
+    if name == "attachment":
+        return kite.params["tether"]["attachment"]
+    if name == "tail_area":
+        return _surface_area(kite, tail)
+    raise InputError("parameter", name, f"one of {list(SENSITIVITY_PARAMETERS)}")
+
+
+def trim_sensitivities(
+    kite: Kite,
+    conditions: TrimConditions,
+    options: TrimOptions = TrimOptions(),
+    parameters=("wind", "pitch", "mass", "attachment", "tail_area"),
+    tail: str = "ht",
+) -> dict:
+    """Derivatives of the trim unknowns (:data:`UNKNOWNS`) w.r.t. design and operating
+    parameters, by implicit differentiation of the trim root: with the residual r(x, p),
+    ``dx/dp = −(∂r/∂x)⁻¹ ∂r/∂p`` at the trim, both Jacobians by ``jax.jacfwd`` through
+    the VSM (exact LU). The same derivatives come out of ``jax.jacfwd``/``jax.grad`` of
+    :func:`trim` itself (its root is a ``jax.lax.custom_root``); this function avoids
+    compiling the Levenberg–Marquardt loop a second time.
+
+    ``parameters``: names from :data:`SENSITIVITY_PARAMETERS`: ``wind`` [m/s],
+    ``pitch`` [rad], ``mass`` [kg], ``attachment`` (3,) geometry axes [m],
+    ``tail_area`` (area of surface ``tail`` [m²] at constant aspect ratio),
+    ``tether_length`` [m], ``rho``. Returns ``{name: array (6,) or (6, 3)}``,
+    ``"trim"``: the :class:`TrimResult` at the point, and ``"jacobian"``: ∂r/∂x (6, 6)
+    of the scaled residual there.
+    """
+    for n in parameters:
+        if n not in SENSITIVITY_PARAMETERS:
+            raise InputError("parameter", n, f"one of {list(SENSITIVITY_PARAMETERS)}")
+    _control_indices(kite, options)
+    mass_properties(kite)
+    p0 = {n: parameter_value(kite, conditions, n, tail) for n in parameters}
+    base = trim(kite, conditions, options)
+    Jx, _, dx, _ = _ift(kite, *_effective(conditions, options), base.x, p0, tail)
+    return {**dx, "trim": base, "jacobian": Jx}
+
+
+def residual_jacobian(kite: Kite, conditions: TrimConditions, x, options: TrimOptions = TrimOptions()):
+    """∂r/∂x (6, 6) of the scaled residual at the unknowns ``x`` (``jax.jacfwd``
+    through the VSM and the tether)."""
+    _control_indices(kite, options)
+    return _ift(kite, *_effective(conditions, options), jnp.asarray(x, dtype=float), {}, "ht")[0]
+
+
+@partial(jax.jit, static_argnames=("options", "tail"))
+def _ift(kite, conditions, options, x, p0, tail):
+    """∂r/∂x (6, 6), ∂r/∂p, dx/dp = −(∂r/∂x)⁻¹ ∂r/∂p (at a root x) and r(x)."""
+
+    def r(x, p):
+        k, c = kite, conditions
+        for n, v in p.items():
+            k, c = _apply(k, c, n, v, tail)
+        return trim_residual(k, c, x, options)
+
+    Jx, Jp = jax.jacfwd(r, argnums=(0, 1))(x, p0)
+    lu = jax.scipy.linalg.lu_factor(Jx)
+    dx = {n: -jax.scipy.linalg.lu_solve(lu, J.reshape(6, -1)).reshape(J.shape) for n, J in Jp.items()}
+    return Jx, Jp, dx, r(x, p0)
+
+
+# --------------------------------------------------------------------- stability
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Stability:
+    """Linearised dynamics about a trim (see :func:`linear_stability`).
+
+    Attributes:
+        A: (12, 12) state matrix of ``ds/dt = A s``; the state is
+            :data:`STABILITY_STATES`.
+        eigenvalues: (12,) complex eigenvalues of A [1/s].
+        rhs_at_trim: ds/dt at the trim (≈ 0: the trim is an equilibrium).
+    """
+
+    A: jax.Array
+    eigenvalues: jax.Array
+    rhs_at_trim: jax.Array
+
+
+#: State of the linearised rigid-body model, in the rotating frame.
+STABILITY_STATES = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
+
+
+def _rigid_rhs(kite, conditions, options, xt, s):
+    """Rigid-body equations of motion in the rotating frame R (docs/trim.md, §7).
+
+    ``s`` = (δr (3) CG displacement in R [m], δv (3) CG velocity relative to R [m/s],
+    δΘ (3) roll, pitch, yaw perturbation angles of the body (3-2-1 Euler angles, on top
+    of the trim pitch) [rad], δω (3) body rates relative to the trim rotation, body
+    axes [rad/s]). Frame R rotates at ω = −Ω ẑ_R about the circle axis, which passes
+    at −R0 ŷ_R from the trim CG; the ground station is fixed in R. Quasi-steady VSM
+    aerodynamics; the tether as in the trim (the lumped tether quasi-statically).
+    """
+    idx = _control_indices(kite, options)
+    mp = mass_properties(kite)
+    m, cg, inertia, att = mp["mass"], mp["cg"], mp["inertia"], mp["attachment"]
+    U0, R0, eps = xt[0], xt[1], xt[2]
+    u = _full_controls(kite, xt[3:6], idx)
+    C0, wind_R, grav_R = _frames(conditions)
+    Omega = U0 / R0
+    om_R = jnp.stack([0.0, 0.0, -Omega])
+    dr, dv, ang, dw = s[0:3], s[3:6], s[6:9], s[9:12]
+    ph, th, ps = ang[0], ang[1], ang[2]
+    cph, sph, cth, sth, cps, sps = (
+        jnp.cos(ph),
+        jnp.sin(ph),
+        jnp.cos(th),
+        jnp.sin(th),
+        jnp.cos(ps),
+        jnp.sin(ps),
+    )
+    # Perturbation rotation (3-2-1) from the trim body axes to the perturbed body axes.
+    Rz = jnp.array([[cps, -sps, 0.0], [sps, cps, 0.0], [0.0, 0.0, 1.0]])
+    Ry = jnp.array([[cth, 0.0, sth], [0.0, 1.0, 0.0], [-sth, 0.0, cth]])
+    Rx = jnp.array([[1.0, 0.0, 0.0], [0.0, cph, -sph], [0.0, sph, cph]])
+    C = C0 @ (Rz @ Ry @ Rx)  # R ← perturbed B
+    # Kinematics: position of the CG relative to the circle axis point, velocity.
+    r_axis = jnp.stack([dr[0], R0 + dr[1], dr[2]])
+    v_in = dv + jnp.cross(om_R, r_axis)  # inertial velocity of the CG, R components
+    w_B = C.T @ om_R + dw  # total body angular velocity
+    # Aerodynamics.
+    kite_cg = kite.replace(**{"reference.point": cg})
+    v_air_R = wind_R - v_in
+    v_air_K = _D * (C.T @ v_air_R)
+    V = jnp.sqrt(jnp.sum(v_air_K**2))
+    alpha = jnp.arctan2(v_air_K[2], v_air_K[0])
+    beta = jnp.arctan2(-v_air_K[1], jnp.sqrt(v_air_K[0] ** 2 + v_air_K[2] ** 2))
+    ref = reference_values(kite_cg)
+    rates = jnp.stack([w_B[0] * ref["span"], w_B[1] * ref["chord"], w_B[2] * ref["span"]]) / (2 * V)
+    st = State(alpha=alpha, beta=beta, airspeed=V, rho=conditions.rho, rates=rates, controls=u)
+    res = _vsm_solve(kite_cg, st, options.solver)
+    f_aero = C @ (_D * res.force)
+    m_aero = _D * res.moment
+    # Tether: ground station fixed in R (from the trim geometry).
+    line = conditions.tether
+    a0 = C0 @ (_D * (att - cg))
+    L_t = line.length * (1.0 + eps)
+    d_c = a0[2] + jnp.sqrt(L_t**2 - a0[0] ** 2 - (R0 + a0[1]) ** 2)
+    ground = jnp.stack([0.0, -R0, d_c])
+    r_att_B = _D * (att - cg)
+    p_kite = dr + C @ r_att_B - ground
+    # Velocity of the attachment point (for the tether's drag).
+    if options.tether == "simple":
+        f_teth = simple_tether(p_kite, line, om_R, wind_R, conditions.rho, drag=options.tether_drag)
+    else:
+        f_teth = lumped_tether(p_kite, line, om_R, wind_R, grav_R, conditions.rho, options.lumped).force
+    m_teth = jnp.cross(r_att_B, C.T @ f_teth)
+    f_grav = m * grav_R
+    # Translational: m (a_rel + 2 ω × v_rel + ω × (ω × r)) = F.
+    F = f_aero + f_teth + f_grav
+    a_rel = F / m - 2 * jnp.cross(om_R, dv) - jnp.cross(om_R, jnp.cross(om_R, r_axis))
+    # Rotational (body axes): I ẇ + w × I w = M, and ẇ = ẇ_rel + d/dt(C.T ω_R).
+    M = m_aero + m_teth
+    w_dot = jnp.linalg.solve(inertia, M - jnp.cross(w_B, inertia @ w_B))
+    # d/dt (C.T ω_R) in body axes = −w_rel × (C.T ω_R) (ω_R constant in R).
+    dw_dot = w_dot + jnp.cross(dw, C.T @ om_R)
+    # Euler-angle rates from the relative body rates (3-2-1).
+    ang_dot = jnp.stack([
+        dw[0] + (dw[1] * sph + dw[2] * cph) * jnp.tan(th),
+        dw[1] * cph - dw[2] * sph,
+        (dw[1] * sph + dw[2] * cph) / cth,
+    ])  # fmt: skip
+    return jnp.concatenate([dv, a_rel, ang_dot, dw_dot])
+
+
+def linear_stability(
+    kite: Kite, conditions: TrimConditions, result: TrimResult, options: TrimOptions = TrimOptions()
+):
+    """Linearise the rigid-body motion about a trim: ``A = ∂f/∂s`` by ``jax.jacfwd``
+    through the VSM, and its eigenvalues (numpy). Controls are held at their trim
+    values, the tether's ground station fixed in the rotating frame, the
+    aerodynamics quasi-steady. Returns :class:`Stability`."""
+    _control_indices(kite, options)
+    A, rhs0 = _linearise(kite, *_effective(conditions, options), result.x)
+    A = np.asarray(A)
+    return Stability(A=A, eigenvalues=np.linalg.eigvals(A), rhs_at_trim=np.asarray(rhs0))
+
+
+@partial(jax.jit, static_argnames=("options",))
+def _linearise(kite, conditions, options, xt):
+    f = lambda s: _rigid_rhs(kite, conditions, options, xt, s)  # noqa: E731
+    s0 = jnp.zeros(12)
+    return jax.jacfwd(f)(s0), f(s0)
+
+
+# --------------------------------------------------------------------- validation
+
+
+def _with_panels(kite: Kite, panels) -> Kite:
+    surfs = tuple(dataclasses.replace(s, panels=p) for s, p in zip(kite.spec.surfaces, panels, strict=True))
+    return dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
+
+
+def validation_case(quick: bool = False):
+    """The ``awevsm validate`` case ``"trim"``: MegAWES trimmed with both tethers
+    (thesis §4, Table 3). Checks: each trim converges from the default guess to a
+    scaled residual ≤ 1e-9 in ≤ 15 iterations, the thesis' signs hold, and the tether
+    force components of the two models agree within 20 %. ``quick``: wing 16, HT 8,
+    VT 4 panels (the test suite's kite, so its compiled trims are reused)."""
+    from . import trim_cli
+    from .kitefile import load_kite
+    from .validate import Case
+
+    kite = load_kite("megawes")
+    if quick:
+        kite = _with_panels(kite, (16, 8, 4))
+    cond = TrimConditions.create(kite)
+    rows, res = [], {}
+    for tether in ("simple", "lumped"):
+        r = trim(kite, cond, TrimOptions(tether=tether))
+        res[tether] = r
+        f = np.asarray(r.forces["tether"]) / 1e3
+        ok = bool(r.converged) and float(r.residual) <= 1e-9 and int(r.iterations) <= 15
+        fa, fc = np.asarray(r.forces["aero"]), np.asarray(r.forces["centrifugal"])
+        ok = bool(ok and fa[2] < 0 and f[1] < 0 < fc[1])
+        rows.append(
+            [tether, float(f[0]), float(f[1]), float(f[2]), float(np.linalg.norm(f)), float(r.x[0]),
+             float(r.x[1]), int(r.iterations), f"{float(r.residual):.1e}", ok]
+        )  # fmt: skip
+    fs, fl = np.asarray(res["simple"].forces["tether"]), np.asarray(res["lumped"].forces["tether"])
+    big = np.abs(fs) > 1e-6 * np.linalg.norm(fs)
+    worst = float(np.max(np.abs(fl[big] / fs[big] - 1)))
+    rows.append(["lumped vs simple: largest component difference", "", "", "", "", "", "", "", f"{100 * worst:.2f} %", bool(worst <= 0.2)])  # fmt: skip
+    fig = trim_cli.trim_figure(res["simple"], f"MegAWES ({kite.spec.n_panels} panels), simple tether")
+    return Case(
+        "trim", "Circular-flight trim (thesis §4, Table 3)", all(r[-1] for r in rows),
+        "converged, residual ≤ 1e-9, ≤ 15 iterations, the thesis' signs; tether forces within 20 %",
+        ["tether", "F_Tx [kN]", "F_Ty [kN]", "F_Tz [kN]", "|F_T| [kN]", "U0 [m/s]", "R0 [m]", "iterations",
+         "residual", "verdict"],
+        rows, fig,
+        "MegAWES, W = 15 m/s, pitch 0, the thesis' form (no gravity), VSM aerodynamics; forces in the "
+        "rotating frame (x flight direction, y outward, z along the axis to the ground station). "
+        "docs/trim.md.",
+    )  # fmt: skip

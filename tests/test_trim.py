@@ -1,0 +1,297 @@
+"""Circular-flight trim with the VSM: convergence, physics, derivatives, CLI.
+
+One small MegAWES (wing 16, HT 8, VT 4 panels) serves every test, so that the trim is
+compiled once per tether model (the thesis' form and the gravity form share one
+program, see ``trim._effective``).
+"""
+
+import dataclasses
+import json
+import subprocess
+import sys
+from importlib import resources
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import awevsm
+from awevsm import trim as T
+from awevsm import trim_cli
+
+TOL = 1e-9
+MAX_IT = 15
+
+
+def _small(kite, panels=(16, 8, 4)):
+    surfs = tuple(dataclasses.replace(s, panels=p) for s, p in zip(kite.spec.surfaces, panels, strict=True))
+    return dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
+
+
+@pytest.fixture(scope="module")
+def kite():
+    return _small(awevsm.load_kite("megawes"))
+
+
+@pytest.fixture(scope="module")
+def cond(kite):
+    return T.TrimConditions.create(kite, pitch=0.0, wind=15.0)
+
+
+OPTS = T.TrimOptions()
+
+
+@pytest.fixture(scope="module")
+def base(kite, cond):
+    return T.trim(kite, cond, OPTS)
+
+
+def _ok(r):
+    assert bool(r.converged), (float(r.residual), int(r.iterations))
+    assert float(r.residual) <= TOL
+    assert int(r.iterations) <= MAX_IT
+
+
+def test_converges_from_default_guess(base):
+    _ok(base)
+    g = np.asarray(base.guess)
+    assert np.all(g[:3] > 0) and np.all(g[3:] == 0)  # the documented guess: controls 0
+    assert bool(base.aero_converged) and bool(base.tether_converged)
+    x = base.unknowns()
+    assert 50 < x["U0"] < 400 and 50 < x["R0"] < 997 and 0 < x["eps_t"] < 0.1
+
+
+def test_forces_physics_and_signs(kite, cond, base):
+    f = {k: np.asarray(v) for k, v in base.forces.items()}
+    m = float(kite.params["mass"]["mass"])
+    U0, R0 = float(base.x[0]), float(base.x[1])
+    # Centrifugal force m U0²/R0, outward (+y in the rotating frame).
+    np.testing.assert_allclose(f["centrifugal"], [0.0, m * U0**2 / R0, 0.0], rtol=1e-12, atol=1e-9)
+    # The thesis' signs (§4.1): lift negative (z_R points to the ground station's side),
+    # the tether's y-component drags the kite into the centre, centrifugal positive.
+    assert f["aero"][2] < 0
+    assert f["tether"][1] < 0 < f["centrifugal"][1]
+    # The tether's radial component balances the centrifugal force (and the small side
+    # force), the axial one the lift, and everything sums to rounding.
+    assert abs(f["tether"][1] + f["centrifugal"][1]) < 0.01 * f["centrifugal"][1]
+    assert f["tether"][2] == pytest.approx(-f["aero"][2], rel=1e-9)
+    scale = np.abs(f["aero"]).max()
+    assert np.abs(f["total"]).max() < 1e-9 * scale
+    assert np.abs(f["aero"] + f["tether"] + f["centrifugal"] + f["gravity"]).max() < 1e-9 * scale
+    assert np.all(f["gravity"] == 0)  # the thesis' form
+    mom = {k: np.asarray(v) for k, v in base.moments.items()}
+    assert np.abs(mom["total"]).max() < 1e-9 * scale * float(kite.reference["span"])
+    # The line's tension is EA ε_t (the drag part is normal to the line).
+    p = np.asarray(base.tether_positions)
+    e = (p[0] - p[1]) / np.linalg.norm(p[0] - p[1])
+    ea = float(cond.tether.EA)
+    assert -f["tether"] @ e == pytest.approx(ea * float(base.x[2]), rel=1e-9)
+    assert np.linalg.norm(p[0] - p[1]) == pytest.approx(
+        float(cond.tether.length) * (1 + float(base.x[2])), rel=1e-12
+    )
+    # Ω = U0/R0 as the VSM's yaw rate (pitch 0: no roll rate), r̂ = r b/2V with r = −Ω.
+    b = float(kite.reference["span"])
+    assert float(base.omega) == pytest.approx(U0 / R0, rel=1e-14)
+    np.testing.assert_allclose(
+        np.asarray(base.rates), [0.0, 0.0, -U0 / R0 * b / (2 * float(base.airspeed))], rtol=1e-12, atol=1e-15
+    )
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"pitch": np.radians(-6.0)},
+        {"pitch": np.radians(-3.0)},
+        {"pitch": np.radians(3.0)},
+        {"pitch": np.radians(6.0)},
+        {"pitch": np.radians(10.0)},
+        {"mass.mass": 0.5 * 6885.166},
+        {"mass.mass": 2.0 * 6885.166},
+        {"tether.attachment": [1.17292, 0.0, 0.22938]},
+        {"tether.attachment": [2.17292, 0.0, 0.22938]},
+        {"tether.attachment": [1.67292, 0.0, -0.77062]},
+        {"wind": 10.0},
+    ],
+)
+def test_parameter_studies_converge(kite, cond, change):
+    c = cond
+    k = kite
+    for key, v in change.items():
+        if "." in key:
+            k = k.replace(**{key: v})
+        else:
+            c = c.replace(**{key: v})
+    _ok(T.trim(k, c, OPTS))
+
+
+@pytest.fixture(scope="module")
+def sens(kite, cond):
+    return T.trim_sensitivities(kite, cond, OPTS)
+
+
+def test_residual_jacobian_matches_finite_differences(kite, cond, base, sens):
+    J = np.asarray(sens["jacobian"])
+    x = np.asarray(base.x)
+    scale = np.array([x[0], x[1], x[2], 0.1, 0.1, 0.1])
+    # The residual from the program that made the Jacobian (no extra compilation).
+    c, o = T._effective(cond, OPTS)
+    p0 = {n: T.parameter_value(kite, cond, n) for n in ("wind", "pitch", "mass", "attachment", "tail_area")}
+
+    def res(x):
+        return np.asarray(T._ift(kite, c, o, jnp.asarray(x), p0, "ht")[3])
+
+    np.testing.assert_allclose(res(x), np.asarray(base.residual_vector), rtol=0, atol=1e-14)
+    fd = np.zeros((6, 6))
+    for j in range(6):
+        h = 1e-5 * scale[j]
+        e = np.zeros(6)
+        e[j] = h
+        fd[:, j] = (res(x + e) - res(x - e)) / (2 * h)
+    # Column-scaled: each column against its largest entry.
+    err = np.abs(J - fd) / np.abs(J).max(axis=0, keepdims=True)
+    assert err.max() < 1e-6
+
+
+def test_trim_sensitivities_match_resolved_trims(kite, cond, sens):
+    for name in ("wind", "pitch", "mass", "tail_area", "attachment"):
+        v0 = np.asarray(T.parameter_value(kite, cond, name), dtype=float)
+        d = np.asarray(sens[name]).reshape(6, -1)
+        for j in range(d.shape[1]):
+            h = 1e-3 if name == "attachment" else 1e-4 * max(float(np.abs(v0).max()), 1e-2)
+            e = np.zeros_like(v0)
+            if e.ndim:
+                e[j] = h
+            else:
+                e = h
+
+            def solve(v, name=name):
+                k, c = T._apply(kite, cond, name, jnp.asarray(v))
+                r = T.trim(k, c, OPTS)
+                assert bool(r.converged)
+                return np.asarray(r.x)
+
+            fd = (solve(v0 + e) - solve(v0 - e)) / (2 * h)
+            assert np.abs(d[:, j] - fd).max() < 1e-5 * np.abs(d[:, j]).max(), name
+    # Physics: R0 ∝ √m (the centrifugal balance), U0 ≈ W L/D (Loyd): nearly ∝ W.
+    m = float(kite.params["mass"]["mass"])
+    x = np.asarray(sens["trim"].x)
+    assert m * float(sens["mass"][1]) / x[1] == pytest.approx(0.5, abs=0.03)
+    assert float(cond.wind) * float(sens["wind"][0]) / x[0] == pytest.approx(1.0, abs=0.05)
+
+
+def test_gravity_form(kite, cond, base):
+    og = T.TrimOptions(gravity=True)
+    r = T.trim(kite, cond, og)
+    _ok(r)
+    m, g = float(kite.params["mass"]["mass"]), float(cond.g)
+    be, ph = float(cond.elevation), float(cond.azimuth)
+    expect = m * g * np.array([np.cos(be) * np.sin(ph), -np.cos(be) * np.cos(ph), np.sin(be)])
+    np.testing.assert_allclose(np.asarray(r.forces["gravity"]), expect, rtol=1e-12, atol=1e-9)
+    assert np.abs(np.asarray(r.x) - np.asarray(base.x)).max() > 1.0  # gravity matters
+    # g = 0 and β_e = 0 is the thesis' form.
+    r0 = T.trim(kite, cond.replace(g=0.0, elevation=0.0, azimuth=0.7), og)
+    np.testing.assert_allclose(np.asarray(r0.x), np.asarray(base.x), rtol=1e-9, atol=1e-12)
+    # Other positions on the circle.
+    for az in (90.0, 180.0):
+        _ok(T.trim(kite, cond.replace(azimuth=np.radians(az)), og))
+
+
+def test_lumped_tether_trim_and_comparison(kite, cond, base):
+    ol = T.TrimOptions(tether="lumped")
+    r = T.trim(kite, cond, ol)
+    _ok(r)
+    fs, fl = np.asarray(base.forces["tether"]), np.asarray(r.forces["tether"])
+    # Table 3 of the thesis: 1–15 %; required 20 %; here about 1 %.
+    np.testing.assert_allclose(fl, fs, rtol=0.05)
+    # No mass and no drag: the lumped trim is the simple trim without drag.
+    bare = cond.replace(tether_cd=0.0, tether_mass_per_length=0.0)
+    r1 = T.trim(kite, bare, ol)
+    r2 = T.trim(kite, bare, OPTS)
+    _ok(r1)
+    _ok(r2)
+    np.testing.assert_allclose(np.asarray(r1.x), np.asarray(r2.x), rtol=1e-8, atol=1e-12)
+    # The tether hangs from the kite to the ground station (positions in the rotating
+    # frame relative to the CG): it ends on the circle axis, y = −R0.
+    pos = np.asarray(r.tether_positions)
+    assert pos.shape == (OPTS.lumped.particles + 2, 3)
+    assert pos[-1, 1] == pytest.approx(-float(r.x[1]), rel=1e-12)
+
+
+def test_linear_stability_about_trim(kite, cond, base):
+    st = T.linear_stability(kite, cond, base, OPTS)
+    # The trim is an equilibrium of the rigid-body equations in the rotating frame.
+    assert np.abs(st.rhs_at_trim).max() < 1e-8
+    assert st.A.shape == (12, 12) and np.all(np.isfinite(st.A))
+    ev = np.asarray(st.eigenvalues)
+    # The azimuthal symmetry of the thesis' form: one zero eigenvalue.
+    assert np.abs(ev).min() < 1e-8
+    assert np.sum(np.abs(ev) < 1e-8) == 1
+
+
+def test_input_errors(kite, cond):
+    with pytest.raises(awevsm.InputError, match="mass"):
+        T.trim(awevsm.load_kite("elliptic-ar16-tails"), cond, OPTS)
+    with pytest.raises(awevsm.InputError, match="controls"):
+        T.trim(kite, cond, T.TrimOptions(controls=("elevator", "aileron", "flap")))
+    with pytest.raises(awevsm.InputError, match="guess"):
+        T.trim(kite, cond, OPTS, guess=[1.0, 2.0])
+    with pytest.raises(awevsm.InputError, match="tether"):
+        T.TrimOptions(tether="catenary")
+    with pytest.raises(awevsm.InputError, match="pitch"):
+        T.TrimConditions.create(kite, pitch=2.0)
+    with pytest.raises(awevsm.InputError, match="tether"):
+        T.TrimConditions.create(awevsm.load_kite("rectangular-ar10"))
+
+
+def test_kite_file_mass_and_tether_tables():
+    k = awevsm.load_kite("megawes")
+    mp = T.mass_properties(k)
+    assert float(mp["mass"]) == 6885.166
+    np.testing.assert_allclose(np.diag(np.asarray(mp["inertia"])), [576795.13, 81066.49, 650020.54])
+    np.testing.assert_allclose(np.asarray(mp["cg"]), np.asarray(mp["attachment"]))
+    assert k.controls == ("elevator", "aileron", "rudder")
+    assert awevsm.load_kite("elliptic-ar16-tails").controls == ("elevator", "aileron", "rudder")
+    z = awevsm.load_kite("zefiro-class")
+    assert float(T.mass_properties(z)["mass"]) == 25.0
+    text = resources.files("awevsm.kites").joinpath("zefiro-class.toml").read_text()
+    assert "NOT the published" in text and "ASSUMED" in text
+    k2 = awevsm.apply_overrides(k, ["mass.mass=7000", "tether.attachment=1.5,0,0.2"])
+    assert float(k2.params["mass"]["mass"]) == 7000.0
+    base = {
+        "surfaces": [{"name": "wing", "planform": "rectangular", "span": 4.0, "root_chord": 0.5, "panels": 4}]
+    }
+    with pytest.raises(awevsm.InputError, match="mass.mass"):
+        awevsm.parse_kite({**base, "mass": {"mass": -1.0, "cg": [0, 0, 0], "inertia": [1, 1, 1]}})
+    with pytest.raises(awevsm.InputError, match="mass.colour"):
+        awevsm.parse_kite({**base, "mass": {"mass": 1.0, "cg": [0, 0, 0], "inertia": [1, 1, 1], "colour": 1}})
+    with pytest.raises(awevsm.InputError, match="tether.attachment"):
+        awevsm.parse_kite({**base, "tether": {"length": 10.0}})
+
+
+def test_import_stays_warning_free_and_lazy():
+    code = (
+        "import sys, warnings; warnings.simplefilter('error'); import awevsm, awevsm.trim, awevsm.tether, "
+        "awevsm.trim_cli; assert 'jaxopt' not in sys.modules, 'jaxopt imported eagerly'"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+
+
+def test_cli(kite, monkeypatch, capsys, tmp_path):
+    # The CLI on the test kite (load_kite patched), so the compiled trim is reused.
+    monkeypatch.setattr(awevsm, "load_kite", lambda name: kite)
+    rc = trim_cli.main(["megawes", "--json", "--wind", "15", "--pitch", "0"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    doc = json.loads(out)
+    assert set(doc["unknowns"]) == set(T.UNKNOWNS)
+    assert doc["converged"] is True and doc["residual"] <= TOL and doc["iterations"] <= MAX_IT
+    assert set(doc["forces"]) == {"aero", "tether", "centrifugal", "gravity", "total"}
+    png = tmp_path / "trim.png"
+    rc = trim_cli.main(["megawes", "--pitch", "-3", "--plot", str(png)])
+    assert rc == 0 and png.read_bytes()[:4] == b"\x89PNG"
+    assert "U0" in capsys.readouterr().out
+    assert trim_cli.main(["megawes", "--wind", "0"]) == 3  # no wind, no trim
+    assert trim_cli.main(["megawes", "--pitch", "75"]) == 2
+    err = capsys.readouterr().err
+    assert "did not converge" in err and "--pitch" in err
