@@ -15,8 +15,9 @@ Wing: rectangular, span 10 m, chord 1 m (AR 10), flat (thin-airfoil) sections, V
   drag). Their Jacobian is by forward differences (6 runs).
 
 Timing: wall clock (``time.perf_counter``) around complete calls, median of ``--reps``
-calls after warm-up, every call at a different α, the tools interleaved call by call
-so that load from other processes hits them alike. Also measured: awevsm's batched
+calls after warm-up, every call at a different α, in rounds: each tool gets a block of
+5 consecutive calls per round, the tools in turn, so that load from other processes
+hits them alike while each tool runs with warm caches, as in real use. Also measured: awevsm's batched
 throughput at 100 panels (the 20 000 points/s target on 2 cores), the peak RSS of a
 1000-point batch at 100 panels (fresh subprocesses), and where the time of a batched
 sweep goes.
@@ -68,6 +69,7 @@ OPT_FREE = awevsm.SolverOptions()
 OPT_BODY = awevsm.SolverOptions(wake="body")
 TARGET_PTS_S = 20_000
 TARGET_RSS_GB = 2.0
+BLOCK = 5  # consecutive calls per tool and round
 
 
 def log(*a):
@@ -225,20 +227,26 @@ def bench_panels(n, reps, with_ll):
         t.jacobian(ALPHA_REPORT)  # compile / warm up
         t.sweep(ALPHAS_DEG)
     log(f"{n} panels: timing ...")
-    # Interleaved timing: each round calls every tool once, at a fresh α.
+    # Timing in rounds: each round gives every tool a block of BLOCK consecutive calls
+    # (a fresh α each), tools in turn, so that machine drift hits them alike while a tool
+    # keeps its caches warm within a block, as in real use (a call right after another
+    # tool's is up to 2× slower: its caches and thread pool are cold).
     t_solve = {t.label: [] for t in tools}
     t_jac = {t.label: [] for t in tools}
     t_sweep = {t.label: [] for t in tools}
     slow = {"AeroSandbox LiftingLine"}
-    for i in range(reps):
-        a = ALPHA_REPORT + 0.01 * (i + 1)
+    rounds = max(1, reps // BLOCK)
+    for i in range(rounds):
         for t in tools:
-            if t.label in slow and i >= 3:
+            if t.label in slow and i >= 1:
                 continue
-            t_solve[t.label].append(median_time(t.solve, [(a,)]))
-            t_jac[t.label].append(median_time(t.jacobian, [(a,)]))
-            if i < max(3, reps // 4):
-                t_sweep[t.label].append(median_time(t.sweep, [(ALPHAS_DEG + 0.01 * (i + 1),)]))
+            block = 3 if t.label in slow else BLOCK
+            alphas = ALPHA_REPORT + 0.01 * (i * BLOCK + np.arange(block) + 1)
+            t_solve[t.label] += [median_time(t.solve, [(a,)]) for a in alphas]
+            t_jac[t.label] += [median_time(t.jacobian, [(a,)]) for a in alphas]
+            t_sweep[t.label] += [
+                median_time(t.sweep, [(ALPHAS_DEG + 0.01 * (i + 1) + 1e-3 * j,)]) for j in range(2)
+            ]
     times = {
         t.label: dict(
             solve=float(np.median(t_solve[t.label])),
@@ -394,7 +402,8 @@ def machine_lines(args, load_start, load_end, versions):
         f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')} (see the script's header)",
         f"- wing: rectangular, span {SPAN:g} m, chord {CHORD:g} m (AR {SPAN / CHORD:g}), flat sections, V = {V:g} m/s, "
         f"α = 0 … 10° (timings at α ≈ {ALPHA_REPORT:g}°, a fresh α every call)",
-        f"- {args.reps} timed rounds per median (AeroSandbox LiftingLine: 3), tools interleaved call by call",
+        f"- medians of {max(1, args.reps // BLOCK) * BLOCK} calls (sweeps: {2 * max(1, args.reps // BLOCK)}; AeroSandbox "
+        f"LiftingLine: 3 and 2), in rounds: every tool gets a block of {BLOCK} consecutive calls per round, tools in turn",
         "- load average (1/5/15 min) at start: " + " / ".join(f"{x:.2f}" for x in load_start)
         + ", at end: " + " / ".join(f"{x:.2f}" for x in load_end)
         + " (the machine is shared: other processes run beside this benchmark)",
