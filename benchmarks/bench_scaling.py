@@ -128,10 +128,16 @@ def plot(rows, path):
     ax.loglog(n, get("build"), "s-", color="C0", label="induction matrix at control points (prepare_theta)")
     ax.loglog(n, get("newton"), "^-", color="C3", label="Newton iteration (solve_gamma)")
     ax.loglog(n, get("lu"), "v--", color="C1", label="one LU solve of the N×N Newton matrix")
-    for k, style, lab in ((2, ":", "∝ N²"), (3, "-.", "∝ N³")):
-        ref = get("build")[0] if k == 2 else get("lu")[-1]
-        n_ref = n[0] if k == 2 else n[-1]
-        ax.loglog(n, ref * (n / n_ref) ** k, style, color="0.6", lw=1, label=lab)
+    mid = int(np.argmin(np.abs(n - 100)))
+    for k, style, lab, curve, i in ((2, ":", "∝ N²", "build", mid), (3, "-.", "∝ N³", "lu", len(n) - 1)):
+        ax.loglog(n, get(curve)[i] * (n / n[i]) ** k, style, color="0.6", lw=1, label=lab)
+    for r in rows:
+        if r["iters"] != 3:
+            ax.annotate(f"{r['iters']} it.", (r["n"], r["newton"] * 1e3), textcoords="offset points", xytext=(4, -10),
+                        fontsize=7, color="C3")  # fmt: skip
+    ax.set_xticks(n)
+    ax.set_xticklabels([str(int(x)) for x in n], fontsize=7)
+    ax.minorticks_off()
     cross = [r["n"] for r in rows if r["newton"] > r["build"]]
     if cross:
         ax.axvline(cross[0], color="C3", lw=0.8, alpha=0.5)

@@ -166,7 +166,12 @@ def test_gauss_linear_solve_matches_lapack_and_differentiates():
     np.testing.assert_array_equal(perm, perm_ref)  # LAPACK's pivots
     np.testing.assert_allclose(lu, lu_ref, rtol=0, atol=1e-14)
     np.testing.assert_allclose(gauss_lu_solve((lu, perm), b), np.linalg.solve(a, b), rtol=1e-13)
-    # Newton step and implicit tangent (forward and reverse mode) through "gauss".
+    # Reverse mode transposes the solve: d(w·A⁻¹b)/db = A⁻ᵀw.
+    w = rng.standard_normal(9)
+    g = jax.grad(lambda b: jnp.dot(w, gauss_lu_solve((lu, perm), b)))(b)
+    np.testing.assert_allclose(g, np.linalg.solve(a.T, w), rtol=1e-12)
+    # The implicit tangent of the whole solve through "gauss" (the primal is compared
+    # with "lu" in the sharding test's subprocess).
     kite = wing(panels=8, dihedral_deg=3.0)
 
     def f(x, how):
@@ -175,9 +180,8 @@ def test_gauss_linear_solve_matches_lapack_and_differentiates():
         return jnp.stack([r.CL, r.Cl])
 
     x = jnp.array([0.1, 0.05])
-    np.testing.assert_allclose(f(x, "gauss"), f(x, "lu"), rtol=1e-13)
-    np.testing.assert_allclose(jax.jacfwd(f)(x, "gauss"), jax.jacfwd(f)(x, "lu"), rtol=1e-11)
-    np.testing.assert_allclose(jax.grad(lambda x: f(x, "gauss")[1])(x), jax.jacfwd(f)(x, "lu")[1], rtol=1e-11)
+    jac = jax.jit(jax.jacfwd(f), static_argnums=1)  # jitted: compiles once, ~4× faster here
+    np.testing.assert_allclose(jac(x, "gauss"), jac(x, "lu"), rtol=1e-11)
 
 
 # ---------------------------------------------------------------------- sharding
@@ -195,6 +199,7 @@ _SHARD_SCRIPT = textwrap.dedent(
                          airspeed=20.0, p=0.01, q=-0.02, r=0.03)
     gauss = awevsm.SolverOptions(linear_solve="gauss")
     runs = {{"1": awevsm.sweep(kite, states, gauss, devices=1, chunk=8),
+            "1lu": awevsm.sweep(kite, states, devices=1, chunk=8),
             "4": awevsm.sweep(kite, states, gauss, devices=4, chunk=8),
             # Default options ("lu"): switched to "gauss" on several CPU devices (no deadlock).
             "4lu": awevsm.sweep(kite, states, devices=4, chunk=8)}}
@@ -267,7 +272,7 @@ def _result(proc):
 def test_sharded_equals_unsharded(background):
     res = _result(background["sharded"])
     assert res["devices"] == 4
-    for k in ("1", "4", "4lu"):
+    for k in ("1", "1lu", "4", "4lu"):
         assert res[k]["converged"]
     for f, v in res["4"].items():
         if f == "converged":
@@ -281,6 +286,8 @@ def test_sharded_equals_unsharded(background):
         # relative; asserted 1e-14). With FMA instructions off (XLA_FLAGS=
         # --xla_cpu_max_isa=AVX) Γ, CL, CY, Cl, Cm agree to the last bit (docs/scale.md).
         np.testing.assert_allclose(res["1"][f], v, rtol=1e-14, atol=1e-14)
+        # "gauss" vs LAPACK's LU on one device: the same pivots, other roundings.
+        np.testing.assert_allclose(res["1lu"][f], v, rtol=1e-13, atol=1e-14)
 
 
 @pytest.mark.timeout(300)
