@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["geometry_figure", "spanwise_figure", "polar_figure", "downwash_figure", "moments_figure"]
+__all__ = [
+    "geometry_figure", "spanwise_figure", "polar_figure", "downwash_figure", "moments_figure", "trim_figure",
+]  # fmt: skip
 
 
 def _figure(*args, **kw):
@@ -131,5 +133,49 @@ def moments_figure(rows, without: str, title=""):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def trim_figure(result, title: str = ""):
+    """Forces on the circle and the tether of a circular-flight trim
+    (:func:`awevsm.trim.trim`'s :class:`~awevsm.trim.TrimResult`; the figure of
+    ``awevsm trim --plot``). Both panels are in the rotating frame R with origin at the
+    kite's CG: x_R along the CG's flight velocity, y_R radially outward from the circle
+    axis, z_R along the circle axis toward the ground station's side (docs/trim.md §1).
+
+    Left: the force on the kite by source [kN], one bar per component x_R, y_R, z_R for
+    each of ``result.forces`` but ``total`` (``aero``, ``tether``, ``centrifugal``,
+    ``gravity``; at a converged trim they sum to zero). Right: the tether in the
+    y_R–z_R plane [m], from the kite (the CG, at the origin) to the ground station
+    (``result.tether_positions``: the two ends for the simple tether, every particle for
+    the lumped one), z_R drawn downward, with the circle axis y_R = −R0 dashed. The title
+    gives U0, R0 and whether the trim converged.
+    """
+    forces = {k: np.asarray(v, dtype=float) for k, v in result.forces.items() if k != "total"}
+    x = np.asarray(result.x, dtype=float)
+    fig = _figure(figsize=(11, 4.2))
+    a1, a2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    w = 0.8 / max(len(forces), 1)
+    for i, (k, f) in enumerate(forces.items()):
+        a1.bar(np.arange(3) + (i - (len(forces) - 1) / 2) * w, f / 1e3, w, label=k)
+    a1.set_xticks(range(3), ["x_R (flight)", "y_R (outward)", "z_R (axis, to ground)"])
+    a1.set_ylabel("force on the kite [kN]")
+    a1.axhline(0, color="k", lw=0.6)
+    a1.grid(axis="y", alpha=0.3)
+    a1.legend(fontsize=8)
+    a1.set_title("forces in the rotating frame")
+    pos = np.asarray(result.tether_positions, dtype=float)
+    a2.plot(pos[:, 1], pos[:, 2], "o-", ms=3, label="tether")
+    a2.plot([0.0], [0.0], "k^", label="kite CG")
+    a2.axvline(-x[1], color="0.6", ls="--", lw=0.8, label="circle axis")
+    a2.set_xlabel("y_R [m] (outward)")
+    a2.set_ylabel("z_R [m] (axis, to ground)")
+    a2.invert_yaxis()
+    a2.set_aspect("equal", adjustable="datalim")
+    a2.legend(fontsize=8)
+    a2.set_title("tether, rotating frame (y_R–z_R)")
+    head = f"{title}: " if title else ""
+    fig.suptitle(f"{head}U0 {x[0]:.1f} m/s, R0 {x[1]:.1f} m, converged {bool(result.converged)}", fontsize=10)
     fig.tight_layout()
     return fig

@@ -864,8 +864,8 @@ def validation_case(quick: bool = False):
     scaled residual ≤ 1e-9 in ≤ 15 iterations, the thesis' signs hold, and the tether
     force components of the two models agree within 20 %. ``quick``: wing 16, HT 8,
     VT 4 panels (the test suite's kite, so its compiled trims are reused)."""
-    from . import trim_cli
     from .kitefile import load_kite
+    from .plots import trim_figure
     from .validate import Case
 
     kite = load_kite("megawes")
@@ -888,7 +888,7 @@ def validation_case(quick: bool = False):
     big = np.abs(fs) > 1e-6 * np.linalg.norm(fs)
     worst = float(np.max(np.abs(fl[big] / fs[big] - 1)))
     rows.append(["lumped vs simple: largest component difference", "", "", "", "", "", "", "", f"{100 * worst:.2f} %", bool(worst <= 0.2)])  # fmt: skip
-    fig = trim_cli.trim_figure(res["simple"], f"MegAWES ({kite.spec.n_panels} panels), simple tether")
+    fig = trim_figure(res["simple"], f"MegAWES ({kite.spec.n_panels} panels), simple tether")
     return Case(
         "trim", "Circular-flight trim (thesis §4, Table 3)", all(r[-1] for r in rows),
         "converged, residual ≤ 1e-9, ≤ 15 iterations, the thesis' signs; tether forces within 20 %",

@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 
-__all__ = ["add_trim_parser", "trim_command", "trim_figure", "result_document", "main"]
+__all__ = ["add_trim_parser", "trim_command", "result_document", "main"]
 
 EXIT_OK, EXIT_INPUT, EXIT_NOT_CONVERGED = 0, 2, 3
 
@@ -207,46 +207,10 @@ def _print_table(doc):
         print(f"    {k:12s} " + " ".join(f"{x / 1e3:12.4f}" for x in m))
 
 
-def trim_figure(r, title: str = ""):
-    """Figure of a trim: rotating-frame forces by source and the tether (y–z plane)."""
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "pdf", "svg", "ps", "cairo"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    names = [k for k in r.forces if k != "total"]
-    w = 0.8 / len(names)
-    for i, k in enumerate(names):
-        a1.bar(np.arange(3) + (i - (len(names) - 1) / 2) * w, np.asarray(r.forces[k]) / 1e3, w, label=k)
-    a1.set_xticks(range(3), ["x (flight)", "y (outward)", "z (axis, to ground)"])
-    a1.set_ylabel("force [kN]")
-    a1.axhline(0, color="k", lw=0.6)
-    a1.legend(fontsize=8)
-    a1.set_title("forces in the rotating frame")
-    pos = np.asarray(r.tether_positions)
-    a2.plot(pos[:, 1], pos[:, 2], "o-", ms=3, label="tether")
-    a2.plot([0], [0], "k^", label="kite CG")
-    a2.axvline(-float(r.x[1]), color="0.6", ls="--", lw=0.8, label="circle axis")
-    a2.set_xlabel("y_R [m]")
-    a2.set_ylabel("z_R [m]")
-    a2.invert_yaxis()
-    a2.set_aspect("equal", adjustable="datalim")
-    a2.legend(fontsize=8)
-    a2.set_title("tether, rotating frame (y–z)")
-    x = np.asarray(r.x)
-    fig.suptitle(f"{title}: U0 {x[0]:.1f} m/s, R0 {x[1]:.1f} m, converged {bool(r.converged)}", fontsize=10)
-    fig.tight_layout()
-    return fig
-
-
 def _write_plot(path, doc, r):
-    import matplotlib.pyplot as plt
+    from .plots import trim_figure
 
-    fig = trim_figure(r, f"{doc['kite']}, tether {doc['tether_model']}")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    trim_figure(r, f"{doc['kite']}, tether {doc['tether_model']}").savefig(path, dpi=110)
 
 
 def trim_command(args) -> int:
