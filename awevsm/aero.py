@@ -16,6 +16,7 @@ import numpy as np
 
 from . import polars as _polars
 from . import vortex
+from ._math import atan2
 from .errors import InputError
 from .geometry import (
     Kite,
@@ -30,7 +31,7 @@ from .geometry import (
     reference_values,
 )
 from .loads import coefficients, panel_forces
-from .solver import SolverOptions, Status, _Static, solve_gamma
+from .solver import BATCHED, SolverOptions, Status, _Static, chord_solve_batch, induced, jacobian, solve_gamma
 from .state import State
 
 __all__ = ["Result", "solve", "prepare_theta"]
@@ -91,14 +92,37 @@ class Result:
         return {k: getattr(self, k) for k in ("CL", "CD", "CY", "Cl", "Cm", "Cn")}
 
 
-def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOptions, on_ac: bool = False):
-    """Induction matrix at one point per panel (control points or aerodynamic centres)."""
+def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOptions, on_ac=False):
+    """Induction matrix ``(AIC_x, AIC_y, AIC_z)``, each (M, N), at one point per row.
+
+    ``on_ac``: True when the points are the panels' aerodynamic centres, or a static
+    (M, N) mask of the (point, panel) pairs where the point lies on the panel's bound
+    vortex (see ``vortex.induction_components``).
+    """
     spec = kite.spec
-    return vortex.induction_matrix(
+    surf = panel_surface(spec)
+    m = points.shape[0]
+    point_surface = surf if m == surf.shape[0] else np.concatenate([surf] * (m // surf.shape[0]))
+    return vortex.induction_components(
         points, panels, _wake_dir(state, options), options.core, options.filaments, edge_left(spec),
-        point_surface=panel_surface(spec), panel_surface=panel_surface(spec),
+        point_surface=point_surface, panel_surface=surf,
         edge_surface=edge_surface(spec), core_cross=options.core_cross, skip_own_bound=on_ac,
     )  # fmt: skip
+
+
+def _induction(kite: Kite, panels: Panels, state: State, options: SolverOptions, cp, with_ac: bool):
+    """The induction matrices at the control points and (``with_ac``) at the
+    aerodynamic centres; VSM builds both in one kernel call over the 2N points."""
+    if options.model == "LLT":
+        aic = _aic(cp, kite, panels, state, options, on_ac=True)
+        return aic, aic
+    if not with_ac:
+        return _aic(cp, kite, panels, state, options), None
+    n = panels.n
+    own = np.zeros((2 * n, n), dtype=bool)
+    own[n:] = np.eye(n, dtype=bool)
+    both = _aic(jnp.concatenate([cp, panels.ac]), kite, panels, state, options, on_ac=own)
+    return tuple(a[:n] for a in both), tuple(a[n:] for a in both)
 
 
 def _wake_dir(state: State, options: SolverOptions):
@@ -192,35 +216,62 @@ def _static(kite: Kite, options: SolverOptions) -> _Static:
 
 
 def prepare_theta(kite: Kite, state: State, options: SolverOptions, panels: Panels | None = None):
-    """Everything the Γ residual needs, as a differentiable pytree."""
+    """Everything the Γ residual needs, as a differentiable pytree.
+
+    Returns ``(panels, ref, theta)``; ``theta["aic"]`` is the induction matrix at the
+    control points as three (N, N) components (``solver.solve_gamma``).
+    """
+    return _prepare(kite, state, options, panels, with_ac=False)[:3]
+
+
+def _prepare(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True):
+    panels, ref, cp, aic, aic_ac = _vortex_system(kite, state, options, panels, with_ac)
+    return panels, ref, _point_theta(kite, state, panels, ref, cp, aic), aic_ac
+
+
+def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True):
+    """Geometry and induction matrices; ``state`` enters only through the wake direction."""
     panels = build_panels(kite) if panels is None else panels
     ref = reference_values(kite, panels)
     cp = panels.control_points(options.model)
-    aic = _aic(cp, kite, panels, state, options, on_ac=options.model == "LLT")
+    aic, aic_ac = _induction(kite, panels, state, options, cp, with_ac)
     if options.model == "VSM":
         # The 2-D polar already holds the bound vortex's own 2-D downwash at 3/4 c.
         self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
-        aic = aic + jnp.eye(panels.n)[:, :, None] * self_2d[None, :, :]
+        eye = jnp.eye(panels.n)
+        aic = tuple(a + eye * self_2d[:, k][:, None] for k, a in enumerate(aic))
+    return panels, ref, cp, aic, aic_ac
+
+
+def _point_theta(kite: Kite, state: State, panels: Panels, ref, cp, aic):
+    """The Γ problem of one operating point on a given vortex system."""
+    shared = dict(aic=aic, x_hat=panels.x_hat, z_hat=panels.z_hat, chord=panels.chord, polars=kite.polars)
+    return {**shared, **_point_data(kite, state, panels, ref, cp)}
+
+
+def _point_data(kite: Kite, state: State, panels: Panels, ref, cp):
+    """The entries of the Γ problem that depend on the state (``solver.BATCHED``)."""
     v_cp = _local_wind(cp, state, ref)
     v_perp = jnp.sqrt(jnp.sum(v_cp * panels.x_hat, -1) ** 2 + jnp.sum(v_cp * panels.z_hat, -1) ** 2 + 1e-30)
     dcl, _, delta = control_effects(kite, state)
-    theta = dict(
-        v_cp=v_cp, aic=aic, x_hat=panels.x_hat, z_hat=panels.z_hat, chord=panels.chord,
-        v_perp=v_perp, delta_cl=dcl, polars=kite.polars,
-    )  # fmt: skip
+    out = dict(v_cp=v_cp, v_perp=v_perp, delta_cl=dcl)
     if delta is not None:
-        theta["delta"] = delta
-    return panels, ref, theta
+        out["delta"] = delta
+    return out
 
 
 @partial(jax.jit, static_argnames=("options",))
 def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Result:
-    panels, ref, theta = prepare_theta(kite, state, options)
+    panels, ref, theta, aic_ac = _prepare(kite, state, options)
     static = _static(kite, options)
     gamma, status = solve_gamma(static, theta, gamma0)
+    return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
 
-    u_cp = theta["v_cp"] + jnp.einsum("jik,i->jk", theta["aic"], gamma)
-    alpha_cp = jnp.arctan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
+
+def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status) -> Result:
+    """Section and total loads, coefficients and the far-field drag from a solved Γ."""
+    u_cp = theta["v_cp"] + induced(theta["aic"], gamma)
+    alpha_cp = atan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
     cl, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, theta.get("delta"), static.weight)
     cl = cl + theta["delta_cl"]
     _, dcm, _ = control_effects(kite, state)
@@ -228,10 +279,7 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Res
         cm = cm + dcm
 
     # LLT: the control points are the aerodynamic centres (and no self-term was added).
-    aic_ac = (
-        _aic(panels.ac, kite, panels, state, options, on_ac=True) if options.model == "VSM" else theta["aic"]
-    )
-    u_ac = _local_wind(panels.ac, state, ref) + jnp.einsum("jik,i->jk", aic_ac, gamma)
+    u_ac = _local_wind(panels.ac, state, ref) + induced(aic_ac, gamma)
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)
     moment = jnp.sum(jnp.cross(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
@@ -246,6 +294,48 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Res
         **coef, CDi_ff=cdi_ff, force=force, moment=moment, gamma=gamma, alpha_eff=alpha_cp, cl=cl,
         ac=panels.ac, status=status,
     )  # fmt: skip
+
+
+# --------------------------------------------------------- batches on one vortex system
+
+
+@partial(jax.jit, static_argnames=("options",))
+def reference_inverse(kite: Kite, state: State, options: SolverOptions):
+    """Inverse of the Γ Jacobian at the solution of one reference point, (N, N).
+
+    :func:`solve_shared` preconditions every point of a batch with it.
+    """
+    panels, ref, theta, _ = _prepare(kite, state, options, with_ac=False)
+    static = _static(kite, options)
+    gamma, _ = solve_gamma(static, theta)
+    return jnp.linalg.inv(jacobian(static, jax.lax.stop_gradient(gamma), theta))
+
+
+@partial(jax.jit, static_argnames=("options",))
+def solve_shared(kite: Kite, states: State, j_inv, options: SolverOptions, gamma0=None) -> Result:
+    """Solve a batch of states (leaves with one leading batch axis) that share one
+    vortex system: ``options.wake == "body"``, one kite.
+
+    The induction matrices are built once; the Γ problems of all points are solved
+    together by a chord iteration with one shared inverse Jacobian ``j_inv``
+    (:func:`reference_inverse`): each step is a few matrix–matrix products over the
+    whole batch instead of one LU factorisation per point and step
+    (``solver.chord_solve_batch``). Points whose problem is too far from the
+    reference to converge are reported as such in ``status``; :func:`awevsm.sweep`
+    re-solves them with :func:`solve`. Values only: differentiate :func:`solve`.
+    """
+    if options.wake != "body":
+        raise InputError("options.wake", options.wake, '"body" (a vortex system shared by the batch)')
+    first = jax.tree_util.tree_map(lambda x: x[0], states)
+    panels, ref, cp, aic, aic_ac = _vortex_system(kite, first, options)
+    static = _static(kite, options)
+    shared = dict(aic=aic, x_hat=panels.x_hat, z_hat=panels.z_hat, chord=panels.chord, polars=kite.polars)
+    theta = {**shared, **jax.vmap(lambda s: _point_data(kite, s, panels, ref, cp))(states)}
+    gamma, status = chord_solve_batch(static, theta, j_inv, gamma0)
+    return jax.vmap(
+        lambda s, th, g, st: _loads(kite, s, options, static, panels, ref, th, aic_ac, g, st),
+        in_axes=(0, {k: (0 if k in BATCHED else None) for k in theta}, 0, 0),
+    )(states, theta, gamma, status)
 
 
 def solve(kite: Kite, state: State, options: SolverOptions = SolverOptions(), gamma0=None) -> Result:

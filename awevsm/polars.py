@@ -346,8 +346,12 @@ def evaluate(polars: PolarSet, index, alpha: jax.Array, delta=None, weight=None)
     results = []
     for c in range(cols.shape[1]):
         idx = cols[:, c]
-        cl, cd, cm = _evaluate_column(polars, idx, wrapped, delta)
         thin = polars.thin[idx]
+        if thin.all():  # no table to interpolate
+            zero = jnp.zeros_like(alpha)
+            results.append((2 * jnp.pi * alpha, zero, zero))
+            continue
+        cl, cd, cm = _evaluate_column(polars, idx, wrapped, delta)
         if thin.any():
             th = jnp.asarray(thin)
             cl = jnp.where(th, 2 * jnp.pi * alpha, cl)

@@ -33,9 +33,10 @@ import jax.scipy.linalg as jsl
 import numpy as np
 
 from . import polars as _polars
+from ._math import atan2
 from .errors import InputError
 
-__all__ = ["SolverOptions", "Status", "residual", "jacobian", "solve_gamma"]
+__all__ = ["SolverOptions", "Status", "residual", "jacobian", "induced", "solve_gamma", "chord_solve_batch"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,7 +134,7 @@ def _target(static: _Static, U, theta):
     x_hat, z_hat, chord, v_perp = theta["x_hat"], theta["z_hat"], theta["chord"], theta["v_perp"]
     ux = jnp.sum(U * x_hat, -1)
     uz = jnp.sum(U * z_hat, -1)
-    alpha = jnp.arctan2(uz, ux)
+    alpha = atan2(uz, ux)
     delta = theta.get("delta")  # flap deflection per panel (polar controls), or None
     cl_fn = lambda a: _polars.evaluate(theta["polars"], static.index, a, delta, static.weight)[0]  # noqa: E731
     cl, dcl = jax.jvp(cl_fn, (alpha,), (jnp.ones_like(alpha),))
@@ -149,8 +150,14 @@ def _target(static: _Static, U, theta):
     return target, grad, alpha
 
 
+def induced(aic, gamma):
+    """Σ_i AIC[:, i] Γ_i (M, 3) from the component layout ``aic = (AIC_x, AIC_y, AIC_z)``,
+    each (M, N); ``gamma`` may carry trailing columns, (N, K) → (M, 3, K)."""
+    return jnp.stack([a @ gamma for a in aic], axis=1)
+
+
 def _velocity(gamma, theta):
-    return theta["v_cp"] + jnp.einsum("jik,i->jk", theta["aic"], gamma)
+    return theta["v_cp"] + induced(theta["aic"], gamma)
 
 
 def residual(static: _Static, gamma, theta):
@@ -162,7 +169,12 @@ def residual(static: _Static, gamma, theta):
 def jacobian(static: _Static, gamma, theta):
     """Closed-form ∂F/∂Γ = I − G·AIC (N, N)."""
     _, grad, _ = _target(static, _velocity(gamma, theta), theta)
-    return jnp.eye(gamma.shape[0]) - jnp.einsum("jk,jik->ji", grad, theta["aic"])
+    return _jacobian_from_grad(grad, theta["aic"])
+
+
+def _jacobian_from_grad(grad, aic):
+    n = grad.shape[0]
+    return jnp.eye(n) - (grad[:, 0:1] * aic[0] + grad[:, 1:2] * aic[1] + grad[:, 2:3] * aic[2])
 
 
 _STEPS = jnp.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
@@ -244,34 +256,47 @@ def _scale(theta):
 def _newton(static: _Static, theta, gamma0):
     opts = static.options
     scale = _scale(theta)
-    F = lambda g: residual(static, g, theta)  # noqa: E731
+    # Materialise the induction matrix before the loop: fused into its first consumers
+    # XLA would lay the Biot–Savart kernel out for them and run it slower.
+    aic = jax.lax.optimization_barrier(theta["aic"])
+    theta = {**theta, "aic": aic}
+    # The velocity is linear in Γ, U(Γ + t s) = U(Γ) + t AIC s: the line search and the
+    # fallback cost one product AIC [s, F] per iteration, not one per trial point.
+    target = jax.vmap(lambda U: _target(static, U, theta)[:2])
 
     def cond(carry):
-        g, f, k, done = carry
+        g, f, U, G, k, done = carry
         return jnp.logical_and(k < opts.max_iter, jnp.logical_not(done))
 
     def body(carry):
-        g, f, k, _ = carry
-        J = jacobian(static, g, theta)
-        step = _linear_solve(opts, J, -f)
-        cand = g[None, :] + _STEPS[:, None] * step[None, :]
-        fc = jax.vmap(F)(cand)
+        g, f, U, G, k, _ = carry
+        step = _linear_solve(opts, _jacobian_from_grad(G, aic), -f)
+        w = induced(aic, jnp.stack([step, f], axis=1))  # (N, 3, 2)
+        t = jnp.concatenate([_STEPS, jnp.array([-opts.relax])])  # last: Γ − ω F(Γ)
+        dg = jnp.concatenate([_STEPS[:, None] * step[None, :], -opts.relax * f[None, :]])
+        cand = g[None, :] + dg
+        Uc = U[None] + jnp.where(
+            (jnp.arange(t.shape[0]) < _STEPS.shape[0])[:, None, None],
+            t[:, None, None] * w[None, :, :, 0],
+            t[:, None, None] * w[None, :, :, 1],
+        )
+        tc, Gc = target(Uc)
+        fc = cand - tc
         phi0 = jnp.sum(f * f)
-        phi = jnp.sum(fc * fc, axis=-1)
+        phi = jnp.sum(fc[:-1] * fc[:-1], axis=-1)
         phi = jnp.where(jnp.isfinite(phi), phi, jnp.inf)
         ok = phi <= (1.0 - 1e-4 * _STEPS) * phi0
-        first = jnp.argmax(ok)
-        any_ok = jnp.any(ok)
-        g_fp = g - opts.relax * f
-        g_new = jnp.where(any_ok, cand[first], g_fp)
-        f_new = jnp.where(any_ok, fc[first], F(g_fp))
+        pick = jnp.where(jnp.any(ok), jnp.argmax(ok), _STEPS.shape[0])
+        f_new = fc[pick]
         res = jnp.max(jnp.abs(f_new)) / scale
         done = jnp.logical_or(res <= opts.tol, jnp.logical_not(jnp.all(jnp.isfinite(f_new))))
-        return g_new, f_new, k + 1, done
+        return cand[pick], f_new, Uc[pick], Gc[pick], k + 1, done
 
-    f0 = F(gamma0)
+    U0 = _velocity(gamma0, theta)
+    t0, G0, _ = _target(static, U0, theta)
+    f0 = gamma0 - t0
     done0 = jnp.max(jnp.abs(f0)) / scale <= opts.tol
-    g, f, k, _ = jax.lax.while_loop(cond, body, (gamma0, f0, jnp.asarray(0), done0))
+    g, f, _, _, k, _ = jax.lax.while_loop(cond, body, (gamma0, f0, U0, G0, jnp.asarray(0), done0))
     res = jnp.max(jnp.abs(f)) / scale
     conv = jnp.logical_and(res <= opts.tol, jnp.all(jnp.isfinite(g)))
     # Floats only, so that the custom_jvp can give them plain zero tangents.
@@ -294,11 +319,80 @@ def _root_jvp(static, primals, tangents):
     return (gamma, aux), (dgamma, jnp.zeros_like(aux))
 
 
+#: Entries of the Γ problem that differ between operating points on one vortex system.
+BATCHED = ("v_cp", "v_perp", "delta_cl", "delta")
+
+#: Iteration limit of :func:`chord_solve_batch`.
+CHORD_MAX_ITER = 40
+
+
+def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
+    """Solve F_b(Γ_b) = 0 for a batch b = 1…B that shares one induction matrix.
+
+    ``theta`` is as in :func:`solve_gamma`, but its :data:`BATCHED` entries carry a
+    leading batch axis (B, …). The chord iteration ``Γ_b ← Γ_b − J_ref⁻¹ F_b(Γ_b)``
+    uses one inverse Jacobian ``j_inv`` (N, N) for every point and step, so a step is
+    four (N, N)·(N, B) matrix products for the whole batch, instead of one LU
+    factorisation per point and step, and no LAPACK call (safe on several CPU
+    devices). The inverse only preconditions: the root is F_b = 0 whatever its
+    accuracy. The iteration converges linearly, with the rate ρ(I − J_ref⁻¹ J_b): fast
+    for points whose flow is close to the reference point's (the Jacobian is
+    dimensionless and does not depend on the airspeed), slowly or not at all far from
+    it (past stall). A point stops when its scaled residual is below ``tol``/100 (so
+    that it lands on Newton's root to rounding), or below ``tol`` and no longer
+    shrinking, or when it grows, stalls above ``tol`` or turns non-finite (reported as
+    not converged, never as a NaN). Returns ``(gamma (B, N), Status)`` with per-point
+    fields. Values only (no implicit-derivative rule): differentiate
+    :func:`solve_gamma`.
+    """
+    opts = static.options
+    aic = jax.lax.optimization_barrier(theta["aic"])
+    axes = {k: (0 if k in BATCHED else None) for k in theta}
+    target = jax.vmap(lambda U, th: _target(static, U, th)[0], in_axes=(0, axes))
+    scale = jax.vmap(_scale, in_axes=(axes,))(theta)
+    b, n = theta["v_cp"].shape[:2]
+    g0 = jnp.zeros((b, n)) if gamma0 is None else jnp.broadcast_to(gamma0, (b, n))
+    tol_stop = max(opts.tol * 1e-2, 1e-15)
+
+    def residual_b(g):
+        U = theta["v_cp"] + jnp.stack([g @ a.T for a in aic], axis=-1)
+        f = g - target(U, theta)
+        return f, jnp.max(jnp.abs(f), axis=-1) / scale
+
+    def cond(c):
+        return jnp.logical_and(c[4] < CHORD_MAX_ITER, jnp.any(c[3]))
+
+    def body(c):
+        g, f, res, active, k, it = c
+        g1 = jnp.where(active[:, None], g - f @ j_inv.T, g)
+        f1, res1 = residual_b(g1)
+        ok = jnp.isfinite(res1) & (res1 < 10.0 * res + 1e-300)
+        # A point that fails keeps its last iterate; one that converged stops moving.
+        g1 = jnp.where(ok[:, None], g1, g)
+        f1 = jnp.where(ok[:, None], f1, f)
+        res1 = jnp.where(ok, res1, res)
+        slow = res1 > 0.5 * res
+        # Slower than halving per step above tol: leave it to Newton (awevsm.sweep).
+        hopeless = slow & (res1 > opts.tol) & (k >= 3)
+        still = active & ok & (res1 > tol_stop) & ~slow & ~hopeless
+        still = still | (active & ok & (res1 > opts.tol) & ~hopeless)
+        return g1, f1, res1, still, k + 1, it + active.astype(it.dtype)
+
+    f0, res0 = residual_b(g0)
+    active0 = res0 > tol_stop
+    g, f, res, _, _, it = jax.lax.while_loop(
+        cond, body, (g0, f0, res0, active0, jnp.asarray(0), jnp.zeros(b, dtype=jnp.int32))
+    )
+    conv = (res <= opts.tol) & jnp.all(jnp.isfinite(g), axis=-1)
+    return g, Status(conv, res, it)
+
+
 def solve_gamma(static: _Static, theta: dict, gamma0=None):
     """Solve F(Γ) = 0. Returns ``(gamma, Status)``; differentiable in ``theta``.
 
     ``theta`` holds ``v_cp`` (N,3) local freestream at the control points, ``aic``
-    (N,N,3), ``x_hat``, ``z_hat`` (N,3), ``chord`` (N,), ``v_perp`` = |V_j × ŷ_j| (N,),
+    the induction matrix as three (N, N) components ``(AIC_x, AIC_y, AIC_z)``
+    (``vortex.induction_components``), ``x_hat``, ``z_hat`` (N,3), ``chord`` (N,), ``v_perp`` = |V_j × ŷ_j| (N,),
     ``delta_cl`` (N,), ``polars`` and optionally ``delta`` (N,), the flap deflection
     [rad] fed to the δ-polars.
     """

@@ -36,13 +36,13 @@ from functools import partial
 import jax
 import numpy as np
 
-from .aero import Result, _solve
+from .aero import Result, _solve, reference_inverse, solve_shared
 from .errors import InputError
 from .geometry import Kite
 from .solver import SolverOptions
 from .state import State
 
-__all__ = ["sweep", "grid", "broadcast_states", "batch_shape", "resolve_devices", "DISTRIBUTIONS"]
+__all__ = ["sweep", "grid", "broadcast_states", "batch_shape", "resolve_devices", "DISTRIBUTIONS", "METHODS"]
 
 #: Result fields with one value per panel (dropped with ``distributions=False``).
 DISTRIBUTIONS = ("gamma", "alpha_eff", "cl", "ac")
@@ -215,6 +215,42 @@ def _solve_chunk_sharded(kite, states, params, gamma0, options: SolverOptions, m
     )(kite, states, params, gamma0)
 
 
+@partial(jax.jit, static_argnames=("options", "mesh"))
+def _chord_chunk_sharded(kite, states, gamma0, j_inv, options: SolverOptions, mesh) -> Result:
+    """:func:`awevsm.aero.solve_shared` on each device's share of the chunk."""
+    from jax.sharding import PartitionSpec as P
+
+    def body(k, s, g, m):
+        return solve_shared(k, s, m, options, g)
+
+    return jax.shard_map(
+        body,
+        mesh=mesh,
+        in_specs=(P(), P("batch"), P("batch"), P()),
+        out_specs=P("batch"),
+        check_vma=False,
+    )(kite, states, gamma0, j_inv)
+
+
+#: Ways :func:`sweep` solves the Γ problems of a batch.
+METHODS = ("auto", "newton", "chord")
+
+
+def _resolve_method(method: str, options: SolverOptions, params: Mapping) -> str:
+    if method not in METHODS:
+        raise InputError("method", method, " or ".join(f'"{m}"' for m in METHODS))
+    shared = options.wake == "body" and not params
+    if method == "chord" and not shared:
+        why = "a design sweep (params)" if params else f'wake "{options.wake}"'
+        raise InputError(
+            "method", "chord", f'"newton" or "auto" for {why}: the chord iteration needs one vortex '
+            'system for the whole batch (wake="body", no params)',
+        )  # fmt: skip
+    if method == "auto":
+        return "chord" if shared else "newton"
+    return method
+
+
 def _param_shape(kite: Kite, key: str) -> tuple[int, ...]:
     surf, _, p = key.partition(".")
     if surf == "reference":
@@ -232,8 +268,9 @@ def _param_shape(kite: Kite, key: str) -> tuple[int, ...]:
 class _Runner:
     """Runs flat inputs (leading axis n) through the compiled chunk, padded, sharded."""
 
-    def __init__(self, kite, options, chunk, devs, progress):
+    def __init__(self, kite, options, chunk, devs, progress, j_inv=None):
         self.options = _effective_options(options, devs)
+        self.j_inv = j_inv  # chord iteration when given; Newton otherwise
         self.devs = devs
         nd = len(devs)
         # At least 2 points per device: XLA compiles a batch of one differently (the
@@ -277,7 +314,11 @@ class _Runner:
         self, flat: dict, keep: Callable[[Result], Result], c: int | None = None, report: bool = True
     ) -> Result:
         """``flat`` = dict(states=State, params=dict, gamma0=array|None), leaves (n, ...);
-        ``report``: call the progress callback (not for the continuation's retries)."""
+        ``report``: call the progress callback (not for the continuation's retries).
+
+        With the chord iteration, the points it does not converge are solved again with
+        Newton from the same start (one more compiled program, built only if needed).
+        """
         n = flat["states"].alpha.shape[0]
         c = self.chunk_for(n) if c is None else c
         parts = []
@@ -286,7 +327,14 @@ class _Runner:
             take = np.minimum(np.arange(lo, lo + c), lo + m - 1)  # pad with the last point
             piece = jax.tree_util.tree_map(lambda x, take=take: np.ascontiguousarray(x[take]), flat)
             piece = self._put(piece)
-            if self.multi:
+            if self.j_inv is not None:
+                if self.multi:
+                    out = _chord_chunk_sharded(
+                        self.kite, piece["states"], piece["gamma0"], self.j_inv, self.options, self.mesh
+                    )
+                else:
+                    out = solve_shared(self.kite, piece["states"], self.j_inv, self.options, piece["gamma0"])
+            elif self.multi:
                 out = _solve_chunk_sharded(
                     self.kite, piece["states"], piece["params"], piece["gamma0"], self.options, self.mesh
                 )
@@ -296,9 +344,22 @@ class _Runner:
             parts.append(jax.tree_util.tree_map(lambda x, m=m: np.asarray(x)[:m], out))
             if report and self.progress is not None:
                 self.progress(m)
-        if len(parts) == 1:
-            return parts[0]
-        return jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=0), *parts)
+        out = (
+            parts[0]
+            if len(parts) == 1
+            else jax.tree_util.tree_map(lambda *x: np.concatenate(x, axis=0), *parts)
+        )
+        if self.j_inv is not None:
+            bad = np.flatnonzero(~np.asarray(out.status.converged))
+            if bad.size:
+                again = self._newton().run(_pick(flat, bad), keep, c, report=False)
+                out = _put_at(jax.tree_util.tree_map(np.array, out), bad, again)
+        return out
+
+    def _newton(self) -> _Runner:
+        twin = object.__new__(_Runner)
+        twin.__dict__.update(self.__dict__, j_inv=None)
+        return twin
 
 
 def _global(x: np.ndarray, sharding):
@@ -331,6 +392,7 @@ def sweep(
     gamma0=None,
     distributions: bool = True,
     progress: Callable[[int], None] | None = None,
+    method: str = "auto",
 ) -> Result:
     """Solve ``kite`` at every point of a batch. Returns a :class:`Result` of NumPy arrays
     with the batch shape in front (``r.CL.shape == batch``, ``r.gamma.shape == batch + (N,)``).
@@ -356,10 +418,19 @@ def sweep(
         distributions: keep the per-panel fields (``gamma``, ``alpha_eff``, ``cl``,
             ``ac``); ``False`` sets them to None and saves host memory on big sweeps.
         progress: called with the number of points finished after every chunk.
+        method: how the Γ problems are solved. ``"newton"``: each point by
+            :func:`awevsm.solve` (damped Newton, one LU factorisation per point and
+            step). ``"chord"``: all points on one vortex system (``wake="body"``, no
+            ``params``) by a chord iteration with one inverse Jacobian, that of the
+            batch's middle point (:func:`awevsm.aero.solve_shared`), about ten times
+            faster on CPU; the points it does not converge (far past stall) are solved
+            again by Newton. ``"auto"`` (default): ``"chord"`` where it applies.
 
     The result is the same, point by point, for any ``chunk`` and ``devices`` and equals
     a loop over :func:`awevsm.solve` (tests/test_sweep.py; docs/scale.md says to which
-    bit). ``sweep`` runs a host loop over chunks: it is not itself traceable; use
+    bit). The chord iteration stops at a scaled residual of ``tol``/100 where Newton
+    overshoots to rounding, so with it Γ agrees with :func:`awevsm.solve` to about
+    1e-12 relative and the coefficients to about 1e-13. ``sweep`` runs a host loop over chunks: it is not itself traceable; use
     ``jax.vmap(awevsm.solve)`` inside differentiated code.
     """
     if not isinstance(kite, Kite):
@@ -408,7 +479,11 @@ def sweep(
     }
     flat_g0 = None if g0 is None else np.broadcast_to(g0, shape + (n_panels,)).reshape(n, n_panels)
 
-    runner = _Runner(kite, options, chunk, devs, progress)
+    j_inv = None
+    if _resolve_method(method, options, pvals) == "chord":
+        ref = jax.tree_util.tree_map(lambda x: jax.numpy.asarray(x[n // 2]), flat_states)
+        j_inv = np.asarray(reference_inverse(kite, ref, _effective_options(options, devs)))
+    runner = _Runner(kite, options, chunk, devs, progress, j_inv)
 
     def keep(r: Result) -> Result:
         if distributions:

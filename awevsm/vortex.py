@@ -29,12 +29,13 @@ filaments or (edge → ∞) for 3, and ``AIC[:, i] = bound_i + E_{i+1} − E_i``
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .geometry import Panels
 
-__all__ = ["segment", "semi_infinite", "induction_matrix", "induced_velocity"]
+__all__ = ["segment", "semi_infinite", "induction_components", "induction_matrix", "induced_velocity"]
 
 _INV_FOUR_PI = 1.0 / (4.0 * np.pi)
 _EPS2 = 1e-30
@@ -80,7 +81,7 @@ def _split(x, axis):
     return tuple(jnp.expand_dims(x[..., i], axis) for i in range(3))
 
 
-def induction_matrix(
+def induction_components(
     points,
     panels: Panels,
     wake_dir,
@@ -91,22 +92,17 @@ def induction_matrix(
     panel_surface: np.ndarray | None = None,
     edge_surface: np.ndarray | None = None,
     core_cross: float = 0.0,
-    skip_own_bound: bool = False,
+    skip_own_bound=False,
 ):
-    """AIC[j, i, :]: velocity at ``points[j]`` per unit Γ on horseshoe i. (M, N, 3).
+    """The induction matrix as three (M, N) arrays ``(AIC_x, AIC_y, AIC_z)``.
 
-    ``left`` is the static index of each panel's left edge (``geometry.edge_left``).
-    With the static surface numbers of the points, panels and edges, filaments seen
-    from another surface get the core √((core·c)² + (core_cross·w)²), w being the
-    shedding strip's width — AVL's treatment of different components (its default
-    ``VRCOREW`` = 2). It keeps a control point that lies on, or next to, a filament of
-    another surface (a fin root on a tailplane, a tail in the wing's wake) regular, and
-    the solution a smooth function of where the surfaces sit.
-
-    ``skip_own_bound`` (points are the panels' own aerodynamic centres, on their bound
-    vortices): a straight bound vortex induces nothing on itself; drop that term exactly
-    instead of evaluating the kernel on its axis, where rounding of the point's
-    position would be amplified by 1/δ².
+    ``AIC_k[j, i]`` is the k-component of the velocity at ``points[j]`` per unit Γ on
+    horseshoe i. Separate components are the layout the solver uses: each is a
+    contiguous matrix for the products ``AIC_k Γ``, and XLA evaluates the three in one
+    loop that shares the norms and core factors (stacking them in a trailing axis of 3
+    makes it recompute those per component). See :func:`induction_matrix` for the
+    arguments; ``skip_own_bound`` may also be a static (M, N) boolean mask of the
+    (point, horseshoe) pairs whose bound vortex is dropped.
     """
     if filaments not in (3, 5):
         raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
@@ -120,13 +116,18 @@ def induction_matrix(
         d2_bound = d2_bound + jnp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0)
         d2_edge = d2_edge + jnp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0)
     left = np.asarray(left)
-    # Point-to-edge vectors, their norms and unit vectors are computed once per (point,
-    # edge) and shared by the bound vortices (A, B are edges) and the trailing legs.
+    # Point-to-edge vectors and their unit vectors are computed once per (point, edge)
+    # and shared by the bound vortices (A, B are edges) and the trailing legs; one
+    # reciprocal norm instead of three divisions.
     px, py, pz = _split(points, 1)
-    ex, ey, ez = _split(panels.edges, 0)
-    r = (px - ex, py - ey, pz - ez)
-    n = jnp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + _EPS2)
-    u = tuple(c / n for c in r)
+
+    def unit(e):
+        ex, ey, ez = _split(e, 0)
+        r = (px - ex, py - ey, pz - ez)
+        inv = 1.0 / jnp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + _EPS2)
+        return r, (r[0] * inv, r[1] * inv, r[2] * inv)
+
+    r, u = unit(panels.edges)
 
     def seg(r1, u1, r2, u2, r0, d2):
         cx = r1[1] * r2[2] - r1[2] * r2[1]
@@ -150,8 +151,7 @@ def induction_matrix(
         )
         return cx * k, cy * k, cz * k
 
-    # Static contiguous runs of edges (one per surface): slices instead of gathers, so
-    # XLA computes each trailing-filament value once.
+    # Static contiguous runs of edges (one per surface): slices instead of gathers.
     runs = np.split(left, np.nonzero(np.diff(left) != 1)[0] + 1)
 
     def gl(x):
@@ -170,23 +170,43 @@ def induction_matrix(
 
     r0 = tuple((panels.B - panels.A)[None, :, i] for i in range(3))
     bound = seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
-    if skip_own_bound:
-        off = jnp.asarray(1.0 - np.eye(panels.A.shape[0]))
-        bound = tuple(off * x for x in bound)
+    if skip_own_bound is not False:
+        mask = np.eye(panels.A.shape[0], dtype=bool) if skip_own_bound is True else np.asarray(skip_own_bound)
+        keep = jnp.asarray(~mask, dtype=float)
+        bound = tuple(keep * x for x in bound)
     d = tuple(wake_dir[i] for i in range(3))
     if filaments == 5:
-        tx, ty, tz = _split(panels.edges_te, 0)
-        rt = (px - tx, py - ty, pz - tz)
-        nt = jnp.sqrt(rt[0] * rt[0] + rt[1] * rt[1] + rt[2] * rt[2] + _EPS2)
-        ut = tuple(c / nt for c in rt)
+        rt, ut = unit(panels.edges_te)
         leg0 = tuple((panels.edges_te - panels.edges)[None, :, i] for i in range(3))
         leg = seg(r, u, rt, ut, leg0, d2_edge)
         sm = semi(rt, ut, d, d2_edge)
         trail = tuple(leg[i] + sm[i] for i in range(3))
     else:
         trail = semi(r, u, d, d2_edge)
-    out = [bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3)]
-    return jnp.stack(out, axis=-1)
+    # Each edge's trailing system is shared by two horseshoes: evaluate it once per
+    # (point, edge) instead of once per use.
+    trail = jax.lax.optimization_barrier(trail)
+    return tuple(bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3))
+
+
+def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: int, left: np.ndarray, **kw):
+    """AIC[j, i, :]: velocity at ``points[j]`` per unit Γ on horseshoe i. (M, N, 3).
+
+    ``left`` is the static index of each panel's left edge (``geometry.edge_left``).
+    With the static surface numbers of the points, panels and edges
+    (``point_surface``, ``panel_surface``, ``edge_surface``), filaments seen from
+    another surface get the core √((core·c)² + (core_cross·w)²), w being the shedding
+    strip's width — AVL's treatment of different components (its default ``VRCOREW``
+    = 2). It keeps a control point that lies on, or next to, a filament of another
+    surface (a fin root on a tailplane, a tail in the wing's wake) regular, and the
+    solution a smooth function of where the surfaces sit.
+
+    ``skip_own_bound`` (points are the panels' own aerodynamic centres, on their bound
+    vortices): a straight bound vortex induces nothing on itself; drop that term exactly
+    instead of evaluating the kernel on its axis, where rounding of the point's
+    position would be amplified by 1/δ².
+    """
+    return jnp.stack(induction_components(points, panels, wake_dir, core, filaments, left, **kw), axis=-1)
 
 
 def induced_velocity(
@@ -228,12 +248,14 @@ def trefftz_drag(
     s_vec = b - a
     s_len = jnp.sqrt(jnp.sum(s_vec * s_vec, -1) + _EPS2)
     normal = jnp.cross(d[None, :], s_vec) / s_len[:, None]
-    r = m[:, None, :] - q[None, :, :]  # (N, E, 3)
-    r2 = jnp.sum(r * r, -1)
-    delta = (core * panels.edge_chord)[None, :]
+    delta2 = ((core * panels.edge_chord) ** 2)[None, :]
     if edge_surface is not None and core_cross > 0.0:
         cross = jnp.asarray(np.asarray(panel_surface)[:, None] != np.asarray(edge_surface)[None, :])
-        delta = jnp.sqrt(delta**2 + jnp.where(cross, (core_cross * panels.edge_width)[None, :] ** 2, 0.0))
-    k = g[None, :] / (2 * np.pi * jnp.sqrt(r2 * r2 + delta**4 + _EPS2 * _EPS2))
-    w = jnp.sum(k[..., None] * jnp.cross(d[None, None, :], r), axis=1)  # (N, 3)
-    return -0.5 * jnp.sum(gamma * jnp.sum(w * normal, -1) * s_len)
+        delta2 = delta2 + jnp.where(cross, (core_cross * panels.edge_width)[None, :] ** 2, 0.0)
+    # (d × r)·n = r·(n × d): one dot product per (panel, edge) pair, components apart.
+    t = jnp.cross(normal, d[None, :])
+    r = [m[:, None, i] - q[None, :, i] for i in range(3)]
+    r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    rt = r[0] * t[:, 0:1] + r[1] * t[:, 1:2] + r[2] * t[:, 2:3]
+    wn = (rt / jnp.sqrt(r2 * r2 + delta2 * delta2 + _EPS2 * _EPS2)) @ (g / (2 * np.pi))
+    return -0.5 * jnp.sum(gamma * wn * s_len)

@@ -56,7 +56,7 @@ import jaxlib
 import numpy as np
 
 import awevsm
-from awevsm.aero import _static, prepare_theta
+from awevsm.aero import _static, prepare_theta, reference_inverse, solve_shared
 from awevsm.solver import jacobian, residual, solve_gamma
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -265,21 +265,24 @@ def bench_panels(n, reps, with_ll):
     return dict(n=n, acc=acc, times=times, labels=[t.label for t in tools])
 
 
-def throughput(n, points, chunks, options, reps=2):
+def throughput(n, points, chunks, options, reps=2, method="auto"):
     kite = make_kite(n)
     st = awevsm.grid(alpha=np.deg2rad(np.linspace(0.0, 10.0, points)), airspeed=V, rho=RHO)
     out = {}
     for c in chunks:
-        awevsm.sweep(kite, st, options, chunk=c, distributions=False)  # compile
+        awevsm.sweep(kite, st, options, chunk=c, distributions=False, method=method)  # compile
         ts = []
         for i in range(reps):
             st_i = awevsm.grid(
                 alpha=np.deg2rad(np.linspace(0.0, 10.0, points)) + 1e-6 * (i + 1), airspeed=V, rho=RHO
             )
             t0 = time.perf_counter()
-            r = awevsm.sweep(kite, st_i, options, chunk=c, distributions=False)
+            r = awevsm.sweep(kite, st_i, options, chunk=c, distributions=False, method=method)
             ts.append(time.perf_counter() - t0)
-        out[c] = dict(pts_s=points / min(ts), converged=bool(np.all(r.status.converged)))
+        out[c] = dict(
+            pts_s=points / min(ts), converged=bool(np.all(r.status.converged)),
+            iters=int(np.max(r.status.iterations)), CL=np.asarray(r.CL),
+        )  # fmt: skip
     return out
 
 
@@ -337,7 +340,7 @@ def sweep_profile(n, points, options, reps=3):
         # Return a reduction of the matrix: returning it from vmap would broadcast an
         # unbatched (shared) matrix to (B, N, N, 3) and time that copy instead.
         th = prepare_theta(kite, s, options)[2]
-        return th["v_cp"], jnp.sum(th["aic"])
+        return th["v_cp"], sum(jnp.sum(a) for a in th["aic"])
 
     def newton(s):
         return solve_gamma(static, prepare_theta(kite, s, options)[2])[0]
@@ -351,7 +354,8 @@ def sweep_profile(n, points, options, reps=3):
         return awevsm.solve(kite, s, options).CL
 
     fns = {"prepare_theta (geometry + induction matrix)": theta_only, "+ Newton (solve_gamma)": newton,
-           "full solve (+ loads, 2nd induction matrix, Trefftz)": full, "one LU solve of J (per Newton step)": one_lu}  # fmt: skip
+           "full solve (+ induction matrix at the aerodynamic centres, loads, Trefftz)": full,
+           "one LU solve of J (per Newton step)": one_lu}  # fmt: skip
     out = {}
     for name, f in fns.items():
         g = jax.jit(jax.vmap(f))
@@ -362,7 +366,19 @@ def sweep_profile(n, points, options, reps=3):
             jax.block_until_ready(g(st))
             ts.append(time.perf_counter() - t0)
         out[name] = min(ts) / points * 1e6  # µs per point
-    iters = int(np.max(awevsm.sweep(kite, jax.device_get(st), options).status.iterations))
+    if options.wake == "body":  # the chord iteration over the same batch, for comparison
+        mid = jax.tree_util.tree_map(lambda x: x[points // 2], st)
+        j_inv = reference_inverse(kite, mid, options)
+        jax.block_until_ready(solve_shared(kite, st, j_inv, options))
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            jax.block_until_ready(solve_shared(kite, st, j_inv, options))
+            ts.append(time.perf_counter() - t0)
+        out["full solve by the chord iteration (`awevsm.aero.solve_shared`, whole batch)"] = min(ts) / points * 1e6
+    else:
+        out["full solve by the chord iteration (`awevsm.aero.solve_shared`, whole batch)"] = float("nan")
+    iters = int(np.max(awevsm.sweep(kite, jax.device_get(st), options, method="newton").status.iterations))
     return out, iters
 
 
@@ -477,8 +493,13 @@ def main(argv=None) -> int:
     log("throughput ...")
     n_thr = 100
     thr = {
-        "wake along V∞": throughput(n_thr, args.throughput_points, (16, 64, 256), OPT_FREE),
-        "wake along x": throughput(n_thr, args.throughput_points, (16, 64, 256, 1024), OPT_BODY),
+        "wake along V∞ (Newton per point)": throughput(n_thr, args.throughput_points, (16, 64, 256), OPT_FREE),
+        "wake along x, Newton per point (`method=\"newton\"`, BASELINE)": throughput(
+            n_thr, args.throughput_points, (64, 256, 1024), OPT_BODY, method="newton"
+        ),
+        "wake along x, chord iteration (`method=\"auto\"`, the default)": throughput(
+            n_thr, args.throughput_points, (64, 256, 1024, 4096), OPT_BODY
+        ),
     }
     thr30 = throughput(30, args.throughput_points, (256,), OPT_BODY)
     log("profile ...")
@@ -521,20 +542,34 @@ def main(argv=None) -> int:
         f"`awevsm.sweep` over {args.throughput_points} angles in [0°, 10°], `distributions=False`, best of 2 after "
         "compiling; points/s = points / wall time of the whole call (host loop, transfers included).",
         "",
-        "| wake | chunk | points/s | converged |",
-        "|---|---:|---:|---|",
+        "With the wake along x all points share one vortex system, and `awevsm.sweep` solves them by a chord "
+        "iteration with one inverse Jacobian (that of the sweep's middle point) for the whole batch: each step is "
+        "matrix–matrix products over the batch instead of an LU factorisation per point and Newton step. "
+        "*iterations* = the largest per point; *max |ΔCL|* against the Newton BASELINE of the same chunk size.",
+        "",
+        "| wake, method | chunk | points/s | iterations | converged | max \\|ΔCL\\| vs BASELINE |",
+        "|---|---:|---:|---:|---|---:|",
     ]
+    base = thr["wake along x, Newton per point (`method=\"newton\"`, BASELINE)"]
     for wake, d in thr.items():
         for c, x in d.items():
-            lines.append(f"| {wake} | {c} | {x['pts_s']:.0f} | {x['converged']} |")
-    lines.append(f"| along x, **30 panels** | 256 | {thr30[256]['pts_s']:.0f} | {thr30[256]['converged']} |")
+            ref = base.get(c, base[max(base)])["CL"]
+            lines.append(
+                f"| {wake} | {c} | {x['pts_s']:.0f} | {x['iters']} | {x['converged']} "
+                f"| {np.max(np.abs(x['CL'] - ref)):.1e} |"
+            )
+    lines.append(
+        f"| wake along x, chord, **30 panels** | 256 | {thr30[256]['pts_s']:.0f} | {thr30[256]['iters']} "
+        f"| {thr30[256]['converged']} | |"
+    )
     lines += [""]
     lines += [
         f"### Where the time of a batched sweep goes (100 panels, µs per point; Newton takes {prof_iters} iterations)",
         "",
         "Jitted, vmapped prefixes of the pipeline, timed alone (best of 3). With the wake along x the induction "
         "matrices do not depend on the state, and the vmapped program builds them once per batch (checked on the "
-        "jaxpr in tests/test_sweep.py), so the per-point cost is the Newton iteration, and in it the LU solve.",
+        "jaxpr in tests/test_sweep.py), so the per-point cost of vmapped Newton is the iteration, and in it the "
+        "LU solve; the last row is the chord iteration that `awevsm.sweep` uses there (no per-point LU).",
         "",
         "| stage | wake along x, batch 256 | wake along V∞, batch 64 |",
         "|---|---:|---:|",
@@ -578,10 +613,11 @@ def main(argv=None) -> int:
             f"{t['AVL, 1 chordwise']['solve'] * 1e3:.3f} ms | {mark(awb <= t['AVL, 1 chordwise']['solve'])} |"
         )
     best = max(x["pts_s"] for d in thr.values() for x in d.values())
-    best_free = max(x["pts_s"] for x in thr["wake along V∞"].values())
+    best_free = max(x["pts_s"] for x in thr["wake along V∞ (Newton per point)"].values())
+    best_newton = max(x["pts_s"] for x in base.values())
     lines.append(
-        f"| batched sweep at 100 panels ≥ {TARGET_PTS_S} points/s on 2 cores | {best:.0f} points/s (wake along x); "
-        f"{best_free:.0f} (along V∞) | {mark(best >= TARGET_PTS_S)} |"
+        f"| batched sweep at 100 panels ≥ {TARGET_PTS_S} points/s on 2 cores | {best:.0f} points/s (wake along x, "
+        f"chord); Newton per point {best_newton:.0f}; {best_free:.0f} along V∞ | {mark(best >= TARGET_PTS_S)} |"
     )
     one = rss["1000 points, one chunk of 1000, wake along V∞"]
     dflt = rss["1000 points, chunks of 256 (the default), wake along V∞"]

@@ -39,10 +39,10 @@ from jax import lax
 
 import awevsm  # enables float64 (before any array is created)
 from awevsm import polars as _polars
-from awevsm.aero import _aic, _local_wind, _static, prepare_theta
+from awevsm.aero import _aic, _local_wind, _prepare, _static, prepare_theta
 from awevsm.geometry import build_panels, reference_values
 from awevsm.loads import coefficients, panel_forces
-from awevsm.solver import _scale, residual, solve_gamma
+from awevsm.solver import _scale, induced, residual, solve_gamma
 
 COEFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn")
 AIRSPEED, RHO = 20.0, 1.225
@@ -119,11 +119,11 @@ jac_fn = jax.jit(jax.jacfwd(coefs_of_x))
 def _loads(kite, state, options, panels, ref, theta, static, gamma):
     """The post-processing of ``awevsm.aero._solve`` (coefficients from Γ), for kites
     without controls. The Checks table compares its CL with awevsm's."""
-    u_cp = theta["v_cp"] + jnp.einsum("jik,i->jk", theta["aic"], gamma)
+    u_cp = theta["v_cp"] + induced(theta["aic"], gamma)
     alpha_cp = jnp.arctan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
     _, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, theta.get("delta"), static.weight)
-    aic_ac = _aic(panels.ac, kite, panels, state, options)
-    u_ac = _local_wind(panels.ac, state, ref) + jnp.einsum("jik,i->jk", aic_ac, gamma)
+    aic_ac = _aic(panels.ac, kite, panels, state, options, on_ac=True)
+    u_ac = _local_wind(panels.ac, state, ref) + induced(aic_ac, gamma)
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)
     moment = jnp.sum(jnp.cross(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
@@ -224,16 +224,11 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
         return panels, ref, cp, _local_wind(cp, s, ref)
 
     def p2(kite, s):
-        return prepare_theta(kite, s, o)[2]
+        return _prepare(kite, s, o)
 
     def p3(kite, s):
-        return solve_gamma(static, prepare_theta(kite, s, o)[2])
-
-    def p4(kite, s):
-        panels, ref, theta = prepare_theta(kite, s, o)
-        gamma, status = solve_gamma(static, theta)
-        aic_ac = _aic(panels.ac, kite, panels, s, o)
-        return gamma, status, aic_ac
+        panels, ref, theta, aic_ac = _prepare(kite, s, o)
+        return solve_gamma(static, theta), aic_ac
 
     def p5(kite, s):
         return solve_fn(kite, s)
@@ -243,8 +238,11 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
 
     # Isolated kernels, inputs materialised (no fusion with the geometry build).
     panels = jax.jit(build_panels)(kite)
-    cp = panels.control_points(o.model)
-    aic = jax.jit(lambda pts, panels, kite, s: _aic(pts, kite, panels, s, o))
+    n = panels.n
+    cp = jnp.concatenate([panels.control_points(o.model), panels.ac])
+    own = np.zeros((2 * n, n), dtype=bool)
+    own[n:] = np.eye(n, dtype=bool)
+    aic = jax.jit(lambda pts, panels, kite, s: _aic(pts, kite, panels, s, o, on_ac=own))
     ident = jax.jit(lambda pts, panels, kite, s: pts * 1.0)
     theta = jax.jit(lambda kite, s: prepare_theta(kite, s, o)[2])(kite, states[0])
     newton = [
@@ -253,7 +251,7 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
     ]
 
     # Everything timed round-robin, so that load from other processes hits all alike.
-    fns = [(jax.jit(f), None) for f in (p0, p1, p2, p3, p4)] + [(p5, None)]
+    fns = [(jax.jit(f), None) for f in (p0, p1, p2, p3)] + [(p5, None)]
     fns += [
         (aic, (cp, panels, kite, states[0])),
         (ident, (cp, panels, kite, states[0])),
@@ -268,19 +266,17 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
             t[j, i] = timed(f, [args or (kite, states[i + 1])])[0]
     med = np.median(t, axis=1) * 1e3
     iters = int(solve_fn(kite, states[0]).iterations)
-    iso = dict(aic=med[6], ident=med[7], newton1=med[8], newton3=med[9])
+    iso = dict(aic=med[5], ident=med[6], newton1=med[7], newton3=med[8])
 
-    total = med[5]
+    total = med[4]
     stages = [
         ("dispatch (jit call with the solve's arguments, trivial body)", med[0], ""),
         ("geometry: panels, reference values, control points, local wind", med[1] - med[0], ""),
-        ("induction matrix at the control points (+ VSM self-term)", med[2] - med[1],
+        ("induction matrices at the control points (+ VSM self-term) and the aerodynamic centres, one kernel over 2N points", med[2] - med[1],
          f"isolated, geometry as input: {iso['aic'] - iso['ident']:.3f} ms"),
         (f"Newton solve ({iters} iterations + initial residual)", med[3] - med[2],
          f"isolated: {(iso['newton3'] - iso['newton1']) / 2:.3f} ms per iteration"),
-        ("induction matrix at the aerodynamic centres", med[4] - med[3],
-         f"isolated, geometry as input: {iso['aic'] - iso['ident']:.3f} ms"),
-        ("loads: polars, panel forces, coefficients, Result", med[5] - med[4], ""),
+        ("loads: polars, panel forces, coefficients, Trefftz drag, Result", med[4] - med[3], ""),
     ]  # fmt: skip
     return [(name, ms, ms / total, note) for name, ms, note in stages], total
 

@@ -62,7 +62,7 @@ def test_vsm_without_self_term_would_fail_2d_limit():
     _, _, theta = prepare_theta(k, st, opts)
     panels = awevsm.build_panels(k)
     self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
-    theta["aic"] = theta["aic"] - jnp.eye(panels.n)[:, :, None] * self_2d[None]
+    theta["aic"] = tuple(a - jnp.eye(panels.n) * self_2d[:, k][:, None] for k, a in enumerate(theta["aic"]))
     g, status = solve_gamma(_Static(tuple(airfoil_index(k.spec)), opts), theta)
     cl_mid = 2 * float(g[20]) / (20.0 * 1.0)
     assert cl_mid == pytest.approx(np.pi * a, rel=2e-2)  # half the 2-D value

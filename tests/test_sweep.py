@@ -127,15 +127,76 @@ def _shapes_in(jaxpr, out):
 @pytest.mark.parametrize("wake", ["body", "freestream"])
 def test_body_wake_builds_the_induction_matrix_once_per_batch(states, wake):
     # With legs along body x the induction matrices do not depend on the state, so the
-    # vmapped program computes them unbatched (N, N, 3) and shares them across the
-    # batch; along V∞ every point needs its own (B, N, N, 3).
+    # vmapped program computes them unbatched (three (2N, N) components: control
+    # points and aerodynamic centres in one kernel) and shares them across the batch;
+    # along V∞ every point needs its own (B, 2N, N).
     n, b = KITE.spec.n_panels, 10
     flat = jax.tree_util.tree_map(lambda x: x.reshape((b,) + x.shape[2:]), states)
     opts = awevsm.SolverOptions(wake=wake)
     jaxpr = jax.make_jaxpr(lambda k, s: _vmapped(k, s, {}, None, opts))(KITE, flat)
     shapes = _shapes_in(jaxpr.jaxpr, set())
-    assert (n, n, 3) in shapes
-    assert ((b, n, n, 3) in shapes) == (wake == "freestream")
+    assert (2 * n, n) in shapes
+    assert ((b, 2 * n, n) in shapes) == (wake == "freestream")
+
+
+STALL_KITE = wing(span=8.0, root_chord=1.0, panels=16, airfoil="naca2412")
+BODY = awevsm.SolverOptions(wake="body")
+
+
+def test_chord_sweep_equals_newton_through_stall():
+    # One inverse Jacobian (at the middle point, 12.5°) for α = 0 … 25°, β = 0, 4°,
+    # with rates: the chord iteration converges the attached points; past stall it
+    # cannot (the local slope changes sign), and those points are re-solved by
+    # Newton. Either way each point lands on Newton's root.
+    alphas = np.deg2rad(np.arange(0.0, 25.01, 2.5))
+    st = grid(alpha=alphas, beta=np.deg2rad([0.0, 4.0]), airspeed=20.0, q=0.01)
+    chord = awevsm.sweep(STALL_KITE, st, BODY, method="chord")
+    newton = awevsm.sweep(STALL_KITE, st, BODY, method="newton")
+    assert np.all(chord.status.converged) and np.all(newton.status.converged)
+    for c in COEFFS:
+        # The chord stops at a scaled residual of tol/100, Newton overshoots to rounding.
+        np.testing.assert_allclose(getattr(chord, c), getattr(newton, c), rtol=1e-10, atol=1e-13, err_msg=c)
+    np.testing.assert_allclose(chord.gamma, newton.gamma, rtol=1e-9, atol=1e-12)
+    # The fallback did happen: on its own the chord iteration leaves points past stall
+    # unconverged, and those are flagged, not returned as NaN.
+    from awevsm.aero import reference_inverse, solve_shared
+
+    flat = jax.tree_util.tree_map(lambda x: jnp.asarray(x.reshape((alphas.size * 2,) + x.shape[2:])), st)
+    j_inv = reference_inverse(
+        STALL_KITE, jax.tree_util.tree_map(lambda x: x[flat.alpha.shape[0] // 2], flat), BODY
+    )
+    raw = solve_shared(STALL_KITE, flat, j_inv, BODY)
+    conv = np.asarray(raw.status.converged)
+    assert conv.sum() >= conv.size // 2 and not conv.all()
+    assert np.all(np.isfinite(np.asarray(raw.CL)))
+    assert np.all(np.asarray(raw.status.residual)[~conv] > BODY.tol)
+
+
+def test_chord_sweep_is_chunk_independent_and_matches_solve(states):
+    whole = awevsm.sweep(KITE, states, BODY)  # "auto": chord (wake along x, no params)
+    chunked = awevsm.sweep(KITE, states, BODY, chunk=3)
+    for name in COEFFS + ("gamma",):
+        # The inverse Jacobian is the whole sweep's, not the chunk's; the products over
+        # the batch are blocked differently for other chunk sizes (last bits).
+        np.testing.assert_allclose(getattr(chunked, name), getattr(whole, name), rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(chunked.status.iterations, whole.status.iterations)
+    for i in (0, 4):
+        for j in (0, 1):
+            s = jax.tree_util.tree_map(lambda x, i=i, j=j: x[i, j], states)
+            r = awevsm.solve(KITE, s, BODY)
+            for c in COEFFS:
+                np.testing.assert_allclose(
+                    getattr(whole, c)[i, j], float(getattr(r, c)), rtol=1e-11, atol=1e-14
+                )
+
+
+def test_sweep_method_is_checked(states):
+    with pytest.raises(awevsm.InputError, match="method"):
+        awevsm.sweep(KITE, states, method="bfgs")
+    with pytest.raises(awevsm.InputError, match='wake "freestream"'):
+        awevsm.sweep(KITE, states, method="chord")  # default wake: along V∞
+    with pytest.raises(awevsm.InputError, match="params"):
+        awevsm.sweep(KITE, states, BODY, params={"wing.span": 8.0}, method="chord")
 
 
 def test_warm_start_follows_the_branch_through_stall():
@@ -202,7 +263,10 @@ _SHARD_SCRIPT = textwrap.dedent(
             "1lu": awevsm.sweep(kite, states, devices=1, chunk=8),
             "4": awevsm.sweep(kite, states, gauss, devices=4, chunk=8),
             # Default options ("lu"): switched to "gauss" on several CPU devices (no deadlock).
-            "4lu": awevsm.sweep(kite, states, devices=4, chunk=8)}}
+            "4lu": awevsm.sweep(kite, states, devices=4, chunk=8),
+            # Wake along x: the chord iteration with one inverse Jacobian (method "auto").
+            "1c": awevsm.sweep(kite, states, awevsm.SolverOptions(wake="body"), devices=1, chunk=8),
+            "4c": awevsm.sweep(kite, states, awevsm.SolverOptions(wake="body"), devices=4, chunk=8)}}
     import jax
     out = {{"devices": len(jax.devices())}}
     fields = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "CDi_ff", "gamma")
@@ -272,8 +336,12 @@ def _result(proc):
 def test_sharded_equals_unsharded(background):
     res = _result(background["sharded"])
     assert res["devices"] == 4
-    for k in ("1", "1lu", "4", "4lu"):
+    for k in ("1", "1lu", "4", "4lu", "1c", "4c"):
         assert res[k]["converged"]
+    for f, v in res["4c"].items():
+        # The chord program has no LAPACK call, so it runs sharded as it is; the same
+        # fusion/FMA reason as below for the last bits.
+        np.testing.assert_allclose(res["1c"][f], v, rtol=1e-14, atol=1e-14, err_msg=f)
     for f, v in res["4"].items():
         if f == "converged":
             continue

@@ -1,0 +1,51 @@
+"""Elementary functions written in plain, vectorisable jax.numpy operations.
+
+XLA's CPU backend evaluates ``atan2`` with a scalar library call, about 17 ns per
+element here, which made it the largest cost of the Γ residual in batched sweeps.
+:func:`atan2` below is the Cephes ``atan`` (range reduction to |x| ≤ tan(π/8) and a
+(4, 5) rational minimax approximation, relative error about 1e-16) with the quadrant
+logic of ``atan2`` in ``where`` selects, so XLA vectorises it. Its derivative is the
+derivative of the approximation, which agrees with 1/(1 + x²) to rounding.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["atan2"]
+
+_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
+      -1.228866684490136173410e2, -6.485021904942025371773e1)  # fmt: skip
+_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
+      4.853903996359136964868e2, 1.945506571482613964425e2)  # fmt: skip
+_MOREBITS = 6.123233995736765886130e-17  # π/4 − fl(π/4), to keep the last bit
+_TAN_PI_8_RED = 0.66  # Cephes' switch point for the (x − 1)/(x + 1) reduction
+
+
+def _atan_unit(t):
+    """atan(t) for 0 ≤ t ≤ 1."""
+    big = t > _TAN_PI_8_RED
+    x = jnp.where(big, (t - 1.0) / (t + 1.0), t)
+    z = x * x
+    p = (((_P[0] * z + _P[1]) * z + _P[2]) * z + _P[3]) * z + _P[4]
+    q = ((((z + _Q[0]) * z + _Q[1]) * z + _Q[2]) * z + _Q[3]) * z + _Q[4]
+    r = x * (z * p / q) + x
+    return jnp.where(big, np.pi / 4 + (r + 0.5 * _MOREBITS), r)
+
+
+def atan2(y, x):
+    """The angle of the point (x, y), in (−π, π], as ``numpy.arctan2`` (finite inputs).
+
+    atan2(0, 0) is 0, with zero (not NaN) derivatives.
+    """
+    ax, ay = jnp.abs(x), jnp.abs(y)
+    # Explicit selects rather than max/min, whose derivative splits at |x| = |y|.
+    swap = ay > ax
+    num = jnp.where(swap, ax, ay)
+    den = jnp.where(swap, ay, ax)
+    some = den > 0
+    a = _atan_unit(num / jnp.where(some, den, 1.0))
+    a = jnp.where(swap, np.pi / 2 - a, a)
+    a = jnp.where(x < 0, np.pi - a, a)
+    return jnp.where(some, jnp.where(y < 0, -a, a), 0.0)
