@@ -154,6 +154,11 @@ def _build_parser() -> argparse.ArgumentParser:
         "--filaments", type=int, choices=(3, 5), default=5, help="filaments per horseshoe (default 5)"
     )
     common.add_argument(
+        "--wake", choices=("freestream", "body"), default="freestream",
+        help="trailing legs along V∞ (default) or along body x as AVL; with 'body' a sweep shares one "
+        "vortex system and runs about ten times faster (docs/scale.md)",
+    )  # fmt: skip
+    common.add_argument(
         "--set",
         dest="overrides",
         action="append",
@@ -289,7 +294,7 @@ def _setup(args):
     rates = _parse_rates(args.rates)
     # Validates airspeed, rho (names the field, e.g. "invalid airspeed = -1.0; ...").
     awevsm.State.create(0.0, math.radians(beta_deg), args.airspeed, args.rho, rates)
-    kw = dict(model=args.model, filaments=args.filaments)
+    kw = dict(model=args.model, filaments=args.filaments, wake=args.wake)
     if args.max_iter is not None:
         kw["max_iter"] = args.max_iter
     try:
@@ -378,7 +383,7 @@ def _status_text(p: dict) -> str:
 
 def _header(kite, options, beta_deg, airspeed, rho, rates) -> str:
     return (
-        f"kite {kite.name}, {options.model}, {options.filaments} filaments; "
+        f"kite {kite.name}, {options.model}, {options.filaments} filaments, wake {options.wake}; "
         f"beta = {_g(beta_deg)} deg, V = {_g(airspeed)} m/s, rho = {_g(rho)} kg/m^3, "
         f"rates = ({', '.join(_g(x) for x in rates)})"
     )

@@ -254,3 +254,18 @@ def test_console_script_smoke():
     res = subprocess.run([*cmd, "--version"], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == f"awevsm {awevsm.__version__}"
+
+
+def test_sweep_wake_body_uses_awevsm_wake_along_x(capsys):
+    # --wake body: the legs along x; the sweep then runs the shared chord iteration,
+    # whose points equal single Newton solves with the same wake to ~1e-13.
+    code, out, _ = run(capsys, "sweep", KITE, "--alpha", "0,4,8", "--wake", "body", "--json")
+    assert code == 0
+    kite = awevsm.load_kite(KITE)
+    body = awevsm.SolverOptions(wake="body")
+    free = awevsm.SolverOptions()
+    for p in json.loads(out)["points"]:
+        st = awevsm.State.create(math.radians(p["alpha_deg"]), airspeed=20.0)
+        assert p["CL"] == pytest.approx(float(awevsm.solve(kite, st, body).CL), rel=1e-11, abs=1e-14)
+        if p["alpha_deg"] > 0:  # the wake model matters: along V∞ is a different answer
+            assert abs(p["CL"] - float(awevsm.solve(kite, st, free).CL)) > 1e-5
