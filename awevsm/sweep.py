@@ -28,6 +28,7 @@ just finished) to drive a progress bar. Non-convergence is reported per point in
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -357,8 +358,8 @@ class _Runner:
         return out
 
     def _newton(self) -> _Runner:
-        twin = object.__new__(_Runner)
-        twin.__dict__.update(self.__dict__, j_inv=None)
+        twin = copy.copy(self)
+        twin.j_inv = None
         return twin
 
 
