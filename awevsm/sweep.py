@@ -423,7 +423,7 @@ def sweep(
             :func:`awevsm.solve` (damped Newton, one LU factorisation per point and
             step). ``"chord"``: all points on one vortex system (``wake="body"``, no
             ``params``) by a chord iteration with one inverse Jacobian, that of the
-            batch's middle point (:func:`awevsm.aero.solve_shared`), about ten times
+            batch's median state (:func:`awevsm.aero.solve_shared`), about ten times
             faster on CPU; the points it does not converge (far past stall) are solved
             again by Newton. ``"auto"`` (default): ``"chord"`` where it applies.
 
@@ -482,7 +482,8 @@ def sweep(
 
     j_inv = None
     if _resolve_method(method, options, pvals) == "chord":
-        ref = jax.tree_util.tree_map(lambda x: jax.numpy.asarray(x[n // 2]), flat_states)
+        # The reference: the batch's median state, field by field (of a grid, its centre).
+        ref = jax.tree_util.tree_map(lambda x: jax.numpy.asarray(np.median(x, axis=0)), flat_states)
         j_inv = np.asarray(reference_inverse(kite, ref, _effective_options(options, devs)))
     runner = _Runner(kite, options, chunk, devs, progress, j_inv)
 

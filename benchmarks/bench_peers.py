@@ -375,7 +375,9 @@ def sweep_profile(n, points, options, reps=3):
             t0 = time.perf_counter()
             jax.block_until_ready(solve_shared(kite, st, j_inv, options))
             ts.append(time.perf_counter() - t0)
-        out["full solve by the chord iteration (`awevsm.aero.solve_shared`, whole batch)"] = min(ts) / points * 1e6
+        out["full solve by the chord iteration (`awevsm.aero.solve_shared`, whole batch)"] = (
+            min(ts) / points * 1e6
+        )
     else:
         out["full solve by the chord iteration (`awevsm.aero.solve_shared`, whole batch)"] = float("nan")
     iters = int(np.max(awevsm.sweep(kite, jax.device_get(st), options, method="newton").status.iterations))
@@ -493,11 +495,13 @@ def main(argv=None) -> int:
     log("throughput ...")
     n_thr = 100
     thr = {
-        "wake along V∞ (Newton per point)": throughput(n_thr, args.throughput_points, (16, 64, 256), OPT_FREE),
-        "wake along x, Newton per point (`method=\"newton\"`, BASELINE)": throughput(
+        "wake along V∞ (Newton per point)": throughput(
+            n_thr, args.throughput_points, (16, 64, 256), OPT_FREE
+        ),
+        'wake along x, Newton per point (`method="newton"`, BASELINE)': throughput(
             n_thr, args.throughput_points, (64, 256, 1024), OPT_BODY, method="newton"
         ),
-        "wake along x, chord iteration (`method=\"auto\"`, the default)": throughput(
+        'wake along x, chord iteration (`method="auto"`, the default)': throughput(
             n_thr, args.throughput_points, (64, 256, 1024, 4096), OPT_BODY
         ),
     }
@@ -543,14 +547,14 @@ def main(argv=None) -> int:
         "compiling; points/s = points / wall time of the whole call (host loop, transfers included).",
         "",
         "With the wake along x all points share one vortex system, and `awevsm.sweep` solves them by a chord "
-        "iteration with one inverse Jacobian (that of the sweep's middle point) for the whole batch: each step is "
+        "iteration with one inverse Jacobian (that of the sweep's median state) for the whole batch: each step is "
         "matrix–matrix products over the batch instead of an LU factorisation per point and Newton step. "
         "*iterations* = the largest per point; *max |ΔCL|* against the Newton BASELINE of the same chunk size.",
         "",
         "| wake, method | chunk | points/s | iterations | converged | max \\|ΔCL\\| vs BASELINE |",
         "|---|---:|---:|---:|---|---:|",
     ]
-    base = thr["wake along x, Newton per point (`method=\"newton\"`, BASELINE)"]
+    base = thr['wake along x, Newton per point (`method="newton"`, BASELINE)']
     for wake, d in thr.items():
         for c, x in d.items():
             ref = base.get(c, base[max(base)])["CL"]

@@ -144,7 +144,7 @@ BODY = awevsm.SolverOptions(wake="body")
 
 
 def test_chord_sweep_equals_newton_through_stall():
-    # One inverse Jacobian (at the middle point, 12.5°) for α = 0 … 25°, β = 0, 4°,
+    # One inverse Jacobian (at the median state, α = 12.5°, β = 2°) for α = 0 … 25°, β = 0, 4°,
     # with rates: the chord iteration converges the attached points; past stall it
     # cannot (the local slope changes sign), and those points are re-solved by
     # Newton. Either way each point lands on Newton's root.
