@@ -16,6 +16,7 @@ _jax.config.update("jax_enable_x64", True)
 from .aero import Result, solve  # noqa: E402
 from .continuation import Sweep, sweep_alpha  # noqa: E402
 from .errors import InputError  # noqa: E402
+from .frozen import FrozenSystem, freeze, solve_frozen  # noqa: E402
 from .geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
 from .kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
 from .solver import SolverOptions, Status  # noqa: E402
@@ -30,6 +31,7 @@ __all__ = [
     "Kite",
     "Panels",
     "Derivatives",
+    "FrozenSystem",
     "Result",
     "SolverOptions",
     "State",
@@ -42,6 +44,8 @@ __all__ = [
     "parse_kite",
     "reference_values",
     "solve",
+    "freeze",
+    "solve_frozen",
     "stability_derivatives",
     "sweep_alpha",
     "grid",

@@ -268,8 +268,9 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Res
     return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
 
 
-def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status) -> Result:
-    """Section and total loads, coefficients and the far-field drag from a solved Γ."""
+def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, q_ff=None) -> Result:
+    """Section and total loads, coefficients and the far-field drag from a solved Γ
+    (``q_ff``: a precomputed ``vortex.trefftz_matrix``)."""
     u_cp = theta["v_cp"] + induced(theta["aic"], gamma)
     alpha_cp = atan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
     cl, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, theta.get("delta"), static.weight)
@@ -285,14 +286,20 @@ def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, stat
     moment = jnp.sum(jnp.cross(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
     q_inf = 0.5 * state.rho * state.airspeed**2
     coef = coefficients(force, moment, state.alpha, state.beta, q_inf, ref)
-    d_ff = vortex.trefftz_drag(
-        panels, gamma, _wake_dir(state, options), edge_left(kite.spec), options.core,
-        edge_surface(kite.spec), panel_surface(kite.spec), options.core_cross,
-    )  # fmt: skip
+    if q_ff is None:
+        q_ff = _trefftz_matrix(kite, panels, state, options)
+    d_ff = -0.5 * jnp.sum(gamma * (q_ff @ gamma))
     cdi_ff = state.rho * d_ff / (q_inf * ref["area"])
     return Result(
         **coef, CDi_ff=cdi_ff, force=force, moment=moment, gamma=gamma, alpha_eff=alpha_cp, cl=cl,
         ac=panels.ac, status=status,
+    )  # fmt: skip
+
+
+def _trefftz_matrix(kite, panels, state, options):
+    return vortex.trefftz_matrix(
+        panels, _wake_dir(state, options), edge_left(kite.spec), options.core,
+        edge_surface(kite.spec), panel_surface(kite.spec), options.core_cross,
     )  # fmt: skip
 
 

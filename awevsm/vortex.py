@@ -235,14 +235,31 @@ def trefftz_drag(
     projected aerodynamic centre, n_i its projected normal and s_i its projected length. It
     depends only on the wake, so unlike the near-field force it is free of the
     bound-vortex interactions of a swept lifting line. Cores as in
-    :func:`induction_matrix`.
+    :func:`induction_matrix`. ``D/ρ = −½ Γ·(Q Γ)`` with Q from :func:`trefftz_matrix`.
     """
+    q = trefftz_matrix(panels, wake_dir, left, core, edge_surface, panel_surface, core_cross)
+    return -0.5 * jnp.sum(gamma * (q @ gamma))
+
+
+def trefftz_matrix(
+    panels: Panels,
+    wake_dir,
+    left: np.ndarray,
+    core: float,
+    edge_surface=None,
+    panel_surface=None,
+    core_cross=0.0,
+):
+    """Q (N, N) with ``Q Γ = (s_i w_i·n_i)``: the Trefftz-plane normalwash per unit Γ,
+    times the projected strip length (see :func:`trefftz_drag`)."""
     d = wake_dir / jnp.sqrt(jnp.sum(wake_dir * wake_dir))
     proj = lambda x: x - jnp.sum(x * d, -1, keepdims=True) * d  # noqa: E731
     q = proj(panels.edges)  # (E, 3)
-    n_edges = q.shape[0]
     left = np.asarray(left)
-    g = jnp.zeros(n_edges).at[left].add(-gamma).at[left + 1].add(gamma)
+    # Edge strengths g = L Γ (edge k sheds Γ_{k−1} − Γ_k): a static ±1 matrix.
+    shed = np.zeros((q.shape[0], left.size))
+    shed[left, np.arange(left.size)] -= 1.0
+    shed[left + 1, np.arange(left.size)] += 1.0
     a, b = proj(panels.A), proj(panels.B)
     m = proj(panels.ac)  # the panel stations (cosine midpoints), as the near field
     s_vec = b - a
@@ -257,5 +274,5 @@ def trefftz_drag(
     r = [m[:, None, i] - q[None, :, i] for i in range(3)]
     r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
     rt = r[0] * t[:, 0:1] + r[1] * t[:, 1:2] + r[2] * t[:, 2:3]
-    wn = (rt / jnp.sqrt(r2 * r2 + delta2 * delta2 + _EPS2 * _EPS2)) @ (g / (2 * np.pi))
-    return -0.5 * jnp.sum(gamma * wn * s_len)
+    k = rt / (2 * np.pi * jnp.sqrt(r2 * r2 + delta2 * delta2 + _EPS2 * _EPS2))  # (N, E)
+    return (s_len[:, None] * k) @ jnp.asarray(shed)

@@ -57,6 +57,7 @@ import numpy as np
 
 import awevsm
 from awevsm.aero import _static, prepare_theta, reference_inverse, solve_shared
+from awevsm.frozen import freeze, solve_frozen
 from awevsm.solver import jacobian, residual, solve_gamma
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -109,6 +110,20 @@ class Awevsm:
     def jacobian(self, a):
         d = jax.block_until_ready(awevsm.stability_derivatives(self.kite, state(a), self.options))
         return np.asarray(d.stability)
+
+
+class AwevsmFrozen(Awevsm):
+    """``awevsm.frozen``: the vortex system (and a reference inverse Jacobian) built once,
+    as AVL keeps its factorised induction matrix between runs; sweep and Jacobian as
+    ``Awevsm`` with the wake along x."""
+
+    def __init__(self, n, options, label):
+        super().__init__(n, options, label)
+        self.system = jax.block_until_ready(freeze(self.kite, options))
+
+    def solve(self, a):
+        r = solve_frozen(self.system, self.kite, state(a), self.options)
+        return tuple(float(x) for x in jax.device_get((r.CL, r.CD, r.CDi_ff)))
 
 
 class Avl:
@@ -214,6 +229,7 @@ def bench_panels(n, reps, with_ll):
     tools = [
         Awevsm(n, OPT_FREE, "awevsm (wake along V∞)"),
         Awevsm(n, OPT_BODY, "awevsm (wake along x, as AVL)"),
+        AwevsmFrozen(n, OPT_BODY, "awevsm, frozen vortex system (wake along x)"),
     ]
     tools += [Avl(n, 1), Avl(n, 8), Asb(n, "vlm")]
     if with_ll:
@@ -615,6 +631,12 @@ def main(argv=None) -> int:
         lines.append(
             f"| (same, awevsm with the wake along x) vs AVL, 1 chordwise | {awb * 1e3:.3f} ms vs "
             f"{t['AVL, 1 chordwise']['solve'] * 1e3:.3f} ms | {mark(awb <= t['AVL, 1 chordwise']['solve'])} |"
+        )
+        awf = t["awevsm, frozen vortex system (wake along x)"]["solve"]
+        lines.append(
+            f"| (same, awevsm on a frozen vortex system, as AVL reuses its matrix) vs AVL, 1 chordwise | "
+            f"{awf * 1e3:.3f} ms vs {t['AVL, 1 chordwise']['solve'] * 1e3:.3f} ms "
+            f"| {mark(awf <= t['AVL, 1 chordwise']['solve'])} |"
         )
     best = max(x["pts_s"] for d in thr.values() for x in d.values())
     best_free = max(x["pts_s"] for x in thr["wake along V∞ (Newton per point)"].values())

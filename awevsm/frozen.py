@@ -1,0 +1,131 @@
+"""A vortex system built once, for many solves of one kite (simulators, control loops).
+
+With the trailing legs along body x (``SolverOptions(wake="body")``, AVL's model) the
+induction matrices depend on the geometry only. :func:`freeze` builds them once,
+together with the inverse Γ Jacobian at a reference state; :func:`solve_frozen` then
+solves a new operating point without rebuilding anything:
+
+1. a chord iteration with the stored inverse Jacobian (a few matrix–vector products,
+   no factorisation), then
+2. the damped Newton method of :func:`awevsm.solve`, started from that Γ: where the
+   chord iteration converged Newton only checks the residual and stops; where it did
+   not (far from the reference, past stall) Newton finishes the job.
+
+The result is :func:`awevsm.solve`'s: the same root (coefficients to ~1e-13), the same
+status, and derivatives with respect to the state by the same implicit rule
+(``jax.grad``/``jax.jacfwd`` work). Derivatives with respect to the geometry need the
+vortex system rebuilt: differentiate :func:`awevsm.solve` for those.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+
+from .aero import Result, _loads, _point_data, _static, _trefftz_matrix, _vortex_system, reference_inverse
+from .errors import InputError
+from .geometry import Kite, Panels
+from .solver import SolverOptions, chord_solve_batch, solve_gamma
+from .state import State
+
+__all__ = ["FrozenSystem", "freeze", "solve_frozen"]
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class FrozenSystem:
+    """The state-independent part of a solve (arrays; a pytree).
+
+    Attributes:
+        panels: the panels (:func:`awevsm.build_panels`).
+        ref: reference values (area, span, chord, point).
+        cp: control points (N, 3) [m].
+        aic: induction matrix at the control points, three (N, N) components, with the
+            VSM self-term.
+        aic_ac: induction matrix at the aerodynamic centres, three (N, N).
+        j_inv: inverse Γ Jacobian at the reference state (N, N).
+        q_ff: Trefftz-plane drag matrix (N, N) (``vortex.trefftz_matrix``).
+    """
+
+    panels: Panels
+    ref: dict
+    cp: jax.Array
+    aic: tuple
+    aic_ac: tuple
+    j_inv: jax.Array
+    q_ff: jax.Array
+
+
+def _check(options: SolverOptions):
+    if options.wake != "body":
+        raise InputError(
+            "options.wake",
+            options.wake,
+            '"body": only with the legs along x is the vortex system independent of the state',
+        )
+
+
+def freeze(kite: Kite, options: SolverOptions = SolverOptions(wake="body"), reference: State | None = None):
+    """Build the vortex system of ``kite`` once (``options.wake`` must be ``"body"``).
+
+    ``reference``: the state whose Γ Jacobian preconditions later solves (default α =
+    5°, V = 1 m/s; the Jacobian does not depend on the airspeed). Solves converge in
+    the fewest steps near it.
+    """
+    _check(options)
+    if reference is None:
+        reference = State.create(alpha=0.0873, airspeed=1.0)
+    return _freeze(kite, reference, options)
+
+
+@partial(jax.jit, static_argnames=("options",))
+def _freeze(kite: Kite, reference: State, options: SolverOptions) -> FrozenSystem:
+    panels, ref, cp, aic, aic_ac = _vortex_system(kite, reference, options)
+    q_ff = _trefftz_matrix(kite, panels, reference, options)
+    return FrozenSystem(panels, ref, cp, aic, aic_ac, reference_inverse(kite, reference, options), q_ff)
+
+
+def solve_frozen(
+    system: FrozenSystem, kite: Kite, state: State, options: SolverOptions = SolverOptions(wake="body")
+) -> Result:
+    """Solve ``kite`` at ``state`` on a vortex system from :func:`freeze` (same kite and
+    options). Jitted; works under ``jax.vmap``, ``jax.grad`` and ``jax.jacfwd`` in the
+    state."""
+    _check(options)
+    return _solve_frozen(system, kite, state, options)
+
+
+@partial(jax.jit, static_argnames=("options",))
+def _solve_frozen(system: FrozenSystem, kite: Kite, state: State, options: SolverOptions) -> Result:
+    static = _static(kite, options)
+    shared = dict(
+        aic=system.aic, x_hat=system.panels.x_hat, z_hat=system.panels.z_hat, chord=system.panels.chord,
+        polars=kite.polars,
+    )  # fmt: skip
+    theta = {**shared, **_point_data(kite, state, system.panels, system.ref, system.cp)}
+    one = {k: (v[None] if k in _point_keys(theta) else v) for k, v in theta.items()}
+    g_chord, chord = chord_solve_batch(static, jax.lax.stop_gradient(one), system.j_inv)
+    gamma, status = solve_gamma(static, theta, jax.lax.stop_gradient(g_chord[0]))
+    # Iterations: the chord steps plus the Newton steps after them (0 when converged).
+    status = dataclasses.replace(status, iterations=status.iterations + chord.iterations[0])
+    return _loads(
+        kite,
+        state,
+        options,
+        static,
+        system.panels,
+        system.ref,
+        theta,
+        system.aic_ac,
+        gamma,
+        status,
+        system.q_ff,
+    )
+
+
+def _point_keys(theta):
+    from .solver import BATCHED
+
+    return [k for k in theta if k in BATCHED]

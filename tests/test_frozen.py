@@ -1,0 +1,97 @@
+"""awevsm.frozen: a vortex system built once gives awevsm.solve's results and derivatives.
+
+Kept fast: the 12-panel dihedral wing of test_sweep and the small tails kite of the
+test suite, one compiled shape each.
+"""
+
+import jax
+import numpy as np
+import pytest
+from conftest import wing
+
+import awevsm
+from awevsm.frozen import freeze, solve_frozen
+
+BODY = awevsm.SolverOptions(wake="body")
+KITE = wing(panels=12, dihedral_deg=3.0)
+STALL = wing(span=8.0, root_chord=1.0, panels=16, airfoil="naca2412")
+COEFFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "CDi_ff")
+
+
+@pytest.fixture(scope="module")
+def system():
+    return freeze(KITE, BODY)
+
+
+@pytest.mark.parametrize(
+    "alpha_deg, beta_deg, rates",
+    [
+        (0.0, 0.0, (0, 0, 0)),
+        (5.7, 3.0, (0.01, 0.02, -0.01)),
+        (-3.0, -6.0, (0.0, -0.03, 0.02)),
+        (11.0, 0.0, (0, 0, 0)),
+    ],
+)
+def test_frozen_equals_solve(system, alpha_deg, beta_deg, rates):
+    st = awevsm.State.create(np.deg2rad(alpha_deg), np.deg2rad(beta_deg), 23.0, 1.1, rates)
+    r = solve_frozen(system, KITE, st, BODY)
+    ref = awevsm.solve(KITE, st, BODY)
+    assert bool(r.converged) and bool(ref.converged)
+    for c in COEFFS:
+        # The chord steps stop at tol/100 and Newton checks the root: the same root.
+        np.testing.assert_allclose(
+            float(getattr(r, c)), float(getattr(ref, c)), rtol=1e-11, atol=1e-14, err_msg=c
+        )
+    np.testing.assert_allclose(r.gamma, ref.gamma, rtol=1e-10, atol=1e-13)
+
+
+def test_frozen_past_stall_falls_back_to_newton():
+    # Reference at 5°; at 22° the section slope is negative and the chord iteration
+    # with the attached-flow Jacobian cannot converge: Newton finishes from its iterate.
+    system = freeze(STALL, BODY)
+    st = awevsm.State.create(np.deg2rad(22.0), airspeed=20.0)
+    r = solve_frozen(system, STALL, st, BODY)
+    ref = awevsm.solve(STALL, st, BODY)
+    assert bool(r.converged) and bool(ref.converged)
+    np.testing.assert_allclose(float(r.CL), float(ref.CL), rtol=1e-9)
+    # On its own the chord iteration with this reference does not converge there.
+    from awevsm.aero import solve_shared
+
+    batch = jax.tree_util.tree_map(lambda x: jax.numpy.asarray(x)[None], st)
+    assert not bool(solve_shared(STALL, batch, system.j_inv, BODY).status.converged[0])
+
+
+def test_frozen_derivatives_match_solve(system):
+    def coefs(f, x):
+        s = awevsm.State(alpha=x[0], beta=x[1], airspeed=23.0, rho=1.1, rates=x[2:5])
+        r = f(s)
+        return jax.numpy.stack([getattr(r, c) for c in COEFFS])
+
+    x = jax.numpy.array([0.1, 0.05, 0.01, -0.02, 0.03])
+    frozen = jax.jacfwd(lambda x: coefs(lambda s: solve_frozen(system, KITE, s, BODY), x))(x)
+    ref = jax.jacfwd(lambda x: coefs(lambda s: awevsm.solve(KITE, s, BODY), x))(x)
+    np.testing.assert_allclose(frozen, ref, rtol=1e-9, atol=1e-12)
+    g = jax.grad(lambda a: solve_frozen(system, KITE, awevsm.State(alpha=a, airspeed=23.0), BODY).CL)(0.1)
+    h = 1e-6
+    fd = [
+        float(solve_frozen(system, KITE, awevsm.State(alpha=a, airspeed=23.0), BODY).CL)
+        for a in (0.1 - h, 0.1 + h)
+    ]
+    assert float(g) == pytest.approx((fd[1] - fd[0]) / (2 * h), rel=1e-6)
+
+
+def test_frozen_vmaps_over_states(system):
+    alphas = np.deg2rad(np.linspace(-2.0, 8.0, 6))
+    states = awevsm.State(alpha=alphas, beta=np.zeros(6), airspeed=np.full(6, 23.0), rho=np.full(6, 1.1),
+                          rates=np.zeros((6, 3)), controls=np.zeros((6, 0)))  # fmt: skip
+    batch = jax.vmap(lambda s: solve_frozen(system, KITE, s, BODY))(states)
+    for i, a in enumerate(alphas):
+        one = awevsm.solve(KITE, awevsm.State.create(a, airspeed=23.0, rho=1.1), BODY)
+        np.testing.assert_allclose(float(batch.CL[i]), float(one.CL), rtol=1e-11, atol=1e-14)
+
+
+def test_frozen_needs_the_wake_along_x():
+    with pytest.raises(awevsm.InputError, match="wake"):
+        freeze(KITE, awevsm.SolverOptions())
+    with pytest.raises(awevsm.InputError, match="wake"):
+        solve_frozen(freeze(KITE, BODY), KITE, awevsm.State.create(0.1), awevsm.SolverOptions())
