@@ -245,8 +245,12 @@ def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None
 
 def _point_theta(kite: Kite, state: State, panels: Panels, ref, cp, aic):
     """The Γ problem of one operating point on a given vortex system."""
-    shared = dict(aic=aic, x_hat=panels.x_hat, z_hat=panels.z_hat, chord=panels.chord, polars=kite.polars)
-    return {**shared, **_point_data(kite, state, panels, ref, cp)}
+    return {**_shared_theta(kite, panels, aic), **_point_data(kite, state, panels, ref, cp)}
+
+
+def _shared_theta(kite: Kite, panels: Panels, aic):
+    """The entries of the Γ problem that do not depend on the state."""
+    return dict(aic=aic, x_hat=panels.x_hat, z_hat=panels.z_hat, chord=panels.chord, polars=kite.polars)
 
 
 def _point_data(kite: Kite, state: State, panels: Panels, ref, cp):
@@ -336,8 +340,10 @@ def solve_shared(kite: Kite, states: State, j_inv, options: SolverOptions, gamma
     first = jax.tree_util.tree_map(lambda x: x[0], states)
     panels, ref, cp, aic, aic_ac = _vortex_system(kite, first, options)
     static = _static(kite, options)
-    shared = dict(aic=aic, x_hat=panels.x_hat, z_hat=panels.z_hat, chord=panels.chord, polars=kite.polars)
-    theta = {**shared, **jax.vmap(lambda s: _point_data(kite, s, panels, ref, cp))(states)}
+    theta = {
+        **_shared_theta(kite, panels, aic),
+        **jax.vmap(lambda s: _point_data(kite, s, panels, ref, cp))(states),
+    }
     gamma, status = chord_solve_batch(static, theta, j_inv, gamma0)
     return jax.vmap(
         lambda s, th, g, st: _loads(kite, s, options, static, panels, ref, th, aic_ac, g, st),

@@ -24,10 +24,10 @@ from functools import partial
 
 import jax
 
-from .aero import Result, _loads, _point_data, _static, _trefftz_matrix, _vortex_system, reference_inverse
+from .aero import Result, _loads, _point_theta, _static, _trefftz_matrix, _vortex_system, reference_inverse
 from .errors import InputError
 from .geometry import Kite, Panels
-from .solver import SolverOptions, chord_solve_batch, solve_gamma
+from .solver import BATCHED, SolverOptions, chord_solve_batch, solve_gamma
 from .state import State
 
 __all__ = ["FrozenSystem", "freeze", "solve_frozen"]
@@ -100,12 +100,8 @@ def solve_frozen(
 @partial(jax.jit, static_argnames=("options",))
 def _solve_frozen(system: FrozenSystem, kite: Kite, state: State, options: SolverOptions) -> Result:
     static = _static(kite, options)
-    shared = dict(
-        aic=system.aic, x_hat=system.panels.x_hat, z_hat=system.panels.z_hat, chord=system.panels.chord,
-        polars=kite.polars,
-    )  # fmt: skip
-    theta = {**shared, **_point_data(kite, state, system.panels, system.ref, system.cp)}
-    one = {k: (v[None] if k in _point_keys(theta) else v) for k, v in theta.items()}
+    theta = _point_theta(kite, state, system.panels, system.ref, system.cp, system.aic)
+    one = {k: (v[None] if k in BATCHED else v) for k, v in theta.items()}  # a batch of one
     g_chord, chord = chord_solve_batch(static, jax.lax.stop_gradient(one), system.j_inv)
     gamma, status = solve_gamma(static, theta, jax.lax.stop_gradient(g_chord[0]))
     # Iterations: the chord steps plus the Newton steps after them (0 when converged).
@@ -123,9 +119,3 @@ def _solve_frozen(system: FrozenSystem, kite: Kite, state: State, options: Solve
         status,
         system.q_ff,
     )
-
-
-def _point_keys(theta):
-    from .solver import BATCHED
-
-    return [k for k in theta if k in BATCHED]
