@@ -272,13 +272,10 @@ def _newton(static: _Static, theta, gamma0):
         g, f, U, G, k, _ = carry
         step = _linear_solve(opts, _jacobian_from_grad(G, aic), -f)
         w = induced(aic, jnp.stack([step, f], axis=1))  # (N, 3, 2)
-        t = jnp.concatenate([_STEPS, jnp.array([-opts.relax])])  # last: Γ − ω F(Γ)
-        dg = jnp.concatenate([_STEPS[:, None] * step[None, :], -opts.relax * f[None, :]])
-        cand = g[None, :] + dg
-        Uc = U[None] + jnp.where(
-            (jnp.arange(t.shape[0]) < _STEPS.shape[0])[:, None, None],
-            t[:, None, None] * w[None, :, :, 0],
-            t[:, None, None] * w[None, :, :, 1],
+        # Six damped Newton steps, then the fallback Γ − ω F(Γ) as the seventh trial.
+        cand = g[None, :] + jnp.concatenate([_STEPS[:, None] * step[None, :], -opts.relax * f[None, :]])
+        Uc = U[None] + jnp.concatenate(
+            [_STEPS[:, None, None] * w[None, :, :, 0], -opts.relax * w[None, :, :, 1]]
         )
         tc, Gc = target(Uc)
         fc = cand - tc
