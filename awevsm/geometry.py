@@ -28,6 +28,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._xla import materialize
+
 from .errors import InputError
 from .polars import PolarSet
 
@@ -357,7 +359,10 @@ def build_panels(kite: Kite) -> Panels:
     Pure and jittable; differentiable in all of ``kite.params``.
     """
     parts = [_surface_panels(s, kite.params[s.name]) for s in kite.spec.surfaces]
-    return Panels(**{k: jnp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
+    panels = Panels(**{k: jnp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
+    # Fused into their (M, N) consumers, XLA would evaluate the stations' sin/cos once
+    # per matrix entry (awevsm._xla).
+    return materialize(panels)
 
 
 def edge_left(spec: KiteSpec) -> np.ndarray:

@@ -1,0 +1,45 @@
+"""Control over XLA's fusion of intermediate arrays (CPU).
+
+XLA fuses an elementwise producer into each of its consumers and, where a consumer
+broadcasts it (a (E,) panel-edge array into an (M, E) influence matrix), evaluates the
+producer once per consumer element. For the panel geometry, whose stations need sin
+and cos (scalar libm calls on CPU), that made ``sincos`` 29 % of a 100-panel solve.
+``jax.lax.optimization_barrier`` does not prevent it: XLA's CPU pipeline removes
+barriers (``cse_barrier_expander``) before fusion. A matrix product is never fused
+into its consumers, so :func:`materialize` passes the arrays through one product
+with the identity: the values are unchanged bit for bit (each output element is one
+product by 1.0 plus additions of exact zeros), and every rule of ``jax.numpy``
+(``jvp``, transposition, ``vmap``) applies.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["materialize"]
+
+_WIDTH = 4  # columns of the identity product
+
+
+def materialize(tree):
+    """``tree`` unchanged in value, its floating-point leaves computed once.
+
+    All float leaves (any shapes, one dtype) go through one (L/4, 4) × (4, 4) identity
+    product, so the cost is one small matrix kernel whatever the number of leaves.
+    """
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    idx = [i for i, x in enumerate(leaves) if jnp.issubdtype(jnp.result_type(x), jnp.floating) and jnp.size(x) > 0]
+    if not idx:
+        return tree
+    flat = [jnp.ravel(leaves[i]) for i in idx]
+    sizes = [f.shape[0] for f in flat]
+    total = sum(sizes)
+    pad = (-total) % _WIDTH
+    v = jnp.concatenate(flat + ([jnp.zeros(pad, flat[0].dtype)] if pad else []))
+    v = jnp.dot(v.reshape(-1, _WIDTH), jnp.eye(_WIDTH, dtype=v.dtype), precision=jax.lax.Precision.HIGHEST).reshape(-1)
+    out = list(leaves)
+    for i, start, size in zip(idx, np.cumsum([0] + sizes[:-1]), sizes):
+        out[i] = v[start : start + size].reshape(jnp.shape(leaves[i]))
+    return jax.tree_util.tree_unflatten(treedef, out)
