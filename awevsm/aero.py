@@ -291,8 +291,12 @@ def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, stat
     q_inf = 0.5 * state.rho * state.airspeed**2
     coef = coefficients(force, moment, state.alpha, state.beta, q_inf, ref)
     if q_ff is None:
-        q_ff = _trefftz_matrix(kite, panels, state, options)
-    d_ff = -0.5 * jnp.sum(gamma * (q_ff @ gamma))
+        d_ff = vortex.trefftz_drag(
+            panels, gamma, _wake_dir(state, options), edge_left(kite.spec), options.core,
+            edge_surface(kite.spec), panel_surface(kite.spec), options.core_cross,
+        )  # fmt: skip
+    else:
+        d_ff = -0.5 * jnp.sum(gamma * (q_ff @ gamma))
     cdi_ff = state.rho * d_ff / (q_inf * ref["area"])
     return Result(
         **coef, CDi_ff=cdi_ff, force=force, moment=moment, gamma=gamma, alpha_eff=alpha_cp, cl=cl,

@@ -81,6 +81,20 @@ def _split(x, axis):
     return tuple(jnp.expand_dims(x[..., i], axis) for i in range(3))
 
 
+def _edge_sides(left: np.ndarray):
+    """Functions taking (M, E) per-edge columns to the (M, N) columns of each panel's
+    left and right edge, by static slices (one contiguous run of edges per surface)
+    instead of gathers."""
+    left = np.asarray(left)
+    runs = np.split(left, np.nonzero(np.diff(left) != 1)[0] + 1)
+
+    def side(x, off):
+        parts = [x[:, r[0] + off : r[-1] + 1 + off] for r in runs]
+        return jnp.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
+
+    return (lambda x: side(x, 0)), (lambda x: side(x, 1))
+
+
 def induction_components(
     points,
     panels: Panels,
@@ -151,23 +165,7 @@ def induction_components(
         )
         return cx * k, cy * k, cz * k
 
-    # Static contiguous runs of edges (one per surface): slices instead of gathers.
-    runs = np.split(left, np.nonzero(np.diff(left) != 1)[0] + 1)
-
-    def gl(x):
-        return (
-            jnp.concatenate([x[:, r[0] : r[-1] + 1] for r in runs], axis=1)
-            if len(runs) > 1
-            else x[:, runs[0][0] : runs[0][-1] + 1]
-        )
-
-    def gr(x):
-        return (
-            jnp.concatenate([x[:, r[0] + 1 : r[-1] + 2] for r in runs], axis=1)
-            if len(runs) > 1
-            else x[:, runs[0][0] + 1 : runs[0][-1] + 2]
-        )
-
+    gl, gr = _edge_sides(left)
     r0 = tuple((panels.B - panels.A)[None, :, i] for i in range(3))
     bound = seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
     if skip_own_bound is not False:
@@ -235,10 +233,15 @@ def trefftz_drag(
     projected aerodynamic centre, n_i its projected normal and s_i its projected length. It
     depends only on the wake, so unlike the near-field force it is free of the
     bound-vortex interactions of a swept lifting line. Cores as in
-    :func:`induction_matrix`. ``D/ρ = −½ Γ·(Q Γ)`` with Q from :func:`trefftz_matrix`.
+    :func:`induction_matrix`. ``D/ρ = −½ Γ·(Q Γ)`` with Q from :func:`trefftz_matrix`;
+    here ``Q Γ = K g`` with the shed strengths ``g`` (E,), without forming Q.
     """
-    q = trefftz_matrix(panels, wake_dir, left, core, edge_surface, panel_surface, core_cross)
-    return -0.5 * jnp.sum(gamma * (q @ gamma))
+    k = _trefftz_edge_kernel(panels, wake_dir, left, core, edge_surface, panel_surface, core_cross)
+    left = np.asarray(left)
+    shed = np.zeros((k.shape[1], left.size))  # g = L Γ: a static ±1 matrix
+    shed[left, np.arange(left.size)] -= 1.0
+    shed[left + 1, np.arange(left.size)] += 1.0
+    return -0.5 * jnp.sum(gamma * (k @ (jnp.asarray(shed) @ gamma)))
 
 
 def trefftz_matrix(
@@ -252,14 +255,16 @@ def trefftz_matrix(
 ):
     """Q (N, N) with ``Q Γ = (s_i w_i·n_i)``: the Trefftz-plane normalwash per unit Γ,
     times the projected strip length (see :func:`trefftz_drag`)."""
+    k = _trefftz_edge_kernel(panels, wake_dir, left, core, edge_surface, panel_surface, core_cross)
+    gl, gr = _edge_sides(left)
+    return gr(k) - gl(k)  # horseshoe i sheds −1 at its left edge and +1 at its right
+
+
+def _trefftz_edge_kernel(panels: Panels, wake_dir, left, core, edge_surface, panel_surface, core_cross):
+    """K (N, E): s_i w_i·n_i at panel i per unit shed strength at edge k."""
     d = wake_dir / jnp.sqrt(jnp.sum(wake_dir * wake_dir))
     proj = lambda x: x - jnp.sum(x * d, -1, keepdims=True) * d  # noqa: E731
     q = proj(panels.edges)  # (E, 3)
-    left = np.asarray(left)
-    # Edge strengths g = L Γ (edge k sheds Γ_{k−1} − Γ_k): a static ±1 matrix.
-    shed = np.zeros((q.shape[0], left.size))
-    shed[left, np.arange(left.size)] -= 1.0
-    shed[left + 1, np.arange(left.size)] += 1.0
     a, b = proj(panels.A), proj(panels.B)
     m = proj(panels.ac)  # the panel stations (cosine midpoints), as the near field
     s_vec = b - a
@@ -274,5 +279,4 @@ def trefftz_matrix(
     r = [m[:, None, i] - q[None, :, i] for i in range(3)]
     r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
     rt = r[0] * t[:, 0:1] + r[1] * t[:, 1:2] + r[2] * t[:, 2:3]
-    k = rt / (2 * np.pi * jnp.sqrt(r2 * r2 + delta2 * delta2 + _EPS2 * _EPS2))  # (N, E)
-    return (s_len[:, None] * k) @ jnp.asarray(shed)
+    return s_len[:, None] * rt / (2 * np.pi * jnp.sqrt(r2 * r2 + delta2 * delta2 + _EPS2 * _EPS2))

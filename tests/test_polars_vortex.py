@@ -137,3 +137,41 @@ def test_induction_matrix_matches_direct_sum():
         direct += np.array(vortex.semi_infinite(comp(P[0]), comp(p.B_te[i]), comp([1.0, 0, 0]), 0.0))
         direct -= np.array(vortex.semi_infinite(comp(P[0]), comp(p.A_te[i]), comp([1.0, 0, 0]), 0.0))
         np.testing.assert_allclose(np.asarray(aic[0, i]), direct, rtol=1e-12, atol=1e-15)
+
+
+def test_trefftz_drag_equals_quadratic_form_on_two_surfaces():
+    # Two surfaces: two runs of edges. The drag (matrix-free, K·(LΓ)) must equal
+    # −½ Γ·QΓ, and Q must equal the per-horseshoe sum of projected 2-D vortices.
+    from awevsm.geometry import edge_left
+
+    k = awevsm.parse_kite(
+        {
+            "surfaces": [
+                {"name": "w", "planform": "tapered", "span": 6.0, "root_chord": 1.0, "tip_chord": 0.5,
+                 "panels": 5, "dihedral_deg": 8.0, "sweep_deg": 10.0},
+                {"name": "h", "planform": "rectangular", "span": 2.0, "root_chord": 0.4, "panels": 3,
+                 "origin": [3.0, 0.0, 0.3]},
+            ]
+        }
+    )  # fmt: skip
+    p = awevsm.build_panels(k)
+    left = edge_left(k.spec)
+    d = jnp.array([0.99, 0.05, 0.1]) / np.sqrt(0.99**2 + 0.05**2 + 0.1**2)
+    gamma = jnp.asarray(np.random.default_rng(0).normal(size=p.n))
+    q = np.asarray(vortex.trefftz_matrix(p, d, left, 0.0))
+    drag = float(vortex.trefftz_drag(p, gamma, d, left, 0.0))
+    np.testing.assert_allclose(drag, -0.5 * float(gamma @ q @ gamma), rtol=1e-13)
+
+    dn = np.asarray(d)
+    proj = lambda x: np.asarray(x) - np.outer(np.asarray(x) @ dn, dn)  # noqa: E731
+    edges, a, b, m = proj(p.edges), proj(p.A), proj(p.B), proj(p.ac)
+    direct = np.zeros((p.n, p.n))
+    for i in range(p.n):
+        s = b[i] - a[i]
+        n_i = np.cross(dn, s) / np.linalg.norm(s)
+        for j in range(p.n):
+            for e, sign in ((left[j], -1.0), (left[j] + 1, 1.0)):
+                r = m[i] - edges[e]
+                w = np.cross(dn, r) / (2 * np.pi * (r @ r))
+                direct[i, j] += sign * np.linalg.norm(s) * (w @ n_i)
+    np.testing.assert_allclose(q, direct, rtol=1e-12, atol=1e-14)
