@@ -40,6 +40,6 @@ def materialize(tree):
     v = jnp.concatenate(flat + ([jnp.zeros(pad, flat[0].dtype)] if pad else []))
     v = jnp.dot(v.reshape(-1, _WIDTH), jnp.eye(_WIDTH, dtype=v.dtype), precision=jax.lax.Precision.HIGHEST).reshape(-1)
     out = list(leaves)
-    for i, start, size in zip(idx, np.cumsum([0] + sizes[:-1]), sizes):
+    for i, start, size in zip(idx, np.cumsum([0] + sizes[:-1]), sizes, strict=True):
         out[i] = v[start : start + size].reshape(jnp.shape(leaves[i]))
     return jax.tree_util.tree_unflatten(treedef, out)

@@ -29,7 +29,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._xla import materialize
-
 from .errors import InputError
 from .polars import PolarSet
 
