@@ -258,8 +258,11 @@ def _newton(static: _Static, theta, gamma0):
     scale = _scale(theta)
     # Materialise the induction matrix before the loop: fused into its first consumers
     # XLA would lay the Biot–Savart kernel out for them and run it slower.
-    aic = jax.lax.optimization_barrier(theta["aic"])
-    theta = {**theta, "aic": aic}
+    aic = theta["aic"]
+    n = aic[0].shape[1]
+    # One (3N, N) block for the products in the loop: three (N, N) operands would each
+    # be copied to the product's layout every iteration.
+    aic_cat = jnp.concatenate(aic, axis=0)
     # The velocity is linear in Γ, U(Γ + t s) = U(Γ) + t AIC s: the line search and the
     # fallback cost one product AIC [s, F] per iteration, not one per trial point.
     target = jax.vmap(lambda U: _target(static, U, theta)[:2])
@@ -271,7 +274,7 @@ def _newton(static: _Static, theta, gamma0):
     def body(carry):
         g, f, U, G, k, _ = carry
         step = _linear_solve(opts, _jacobian_from_grad(G, aic), -f)
-        w = induced(aic, jnp.stack([step, f], axis=1))  # (N, 3, 2)
+        w = jnp.transpose((aic_cat @ jnp.stack([step, f], axis=1)).reshape(3, n, 2), (1, 0, 2))  # (N, 3, 2)
         # Six damped Newton steps, then the fallback Γ − ω F(Γ) as the seventh trial.
         cand = g[None, :] + jnp.concatenate([_STEPS[:, None] * step[None, :], -opts.relax * f[None, :]])
         Uc = U[None] + jnp.concatenate(
