@@ -346,7 +346,7 @@ def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
     :func:`solve_gamma`.
     """
     opts = static.options
-    aic = jax.lax.optimization_barrier(theta["aic"])
+    aic = theta["aic"]
     axes = {k: (0 if k in BATCHED else None) for k in theta}
     target = jax.vmap(lambda U, th: _target(static, U, th)[0], in_axes=(0, axes))
     scale = jax.vmap(_scale, in_axes=(axes,))(theta)

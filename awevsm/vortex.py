@@ -29,7 +29,6 @@ filaments or (edge → ∞) for 3, and ``AIC[:, i] = bound_i + E_{i+1} − E_i``
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -181,9 +180,9 @@ def induction_components(
         trail = tuple(leg[i] + sm[i] for i in range(3))
     else:
         trail = semi(r, u, d, d2_edge)
-    # Each edge's trailing system is shared by two horseshoes: evaluate it once per
-    # (point, edge) instead of once per use.
-    trail = jax.lax.optimization_barrier(trail)
+    # Each edge's trailing system is shared by two horseshoes. XLA fuses it into both
+    # uses, so it is evaluated twice per (point, panel); forcing it into memory
+    # (awevsm._xla.materialize) measured slower at 100 panels.
     return tuple(bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3))
 
 
