@@ -14,11 +14,15 @@ Each timed call gets a different α (a fresh state), so no result can be reused.
 Usage::
 
     python benchmarks/bench_solve.py [--panels 20,31,100,200] [--reps 50] [--write]
-                                     [--profile]
+                                     [--profile] [--runtime]
 
 ``--write`` also writes the output to ``benchmarks/results/bench_solve.md``.
 ``--profile`` adds a breakdown of one solve (geometry, induction matrices, Newton,
 loads) at 31 and 100 panels, from jitted prefixes of the solve pipeline.
+``--runtime`` adds the solve times in child processes under other JAX runtime settings:
+synchronous CPU dispatch (``JAX_CPU_ENABLE_ASYNC_DISPATCH=false``), alone and with the
+process pinned to one core. They change how a call reaches the XLA executable, not
+what it computes (the child checks CL against the parent's).
 """
 
 from __future__ import annotations
@@ -30,6 +34,9 @@ import platform
 import sys
 import time
 from pathlib import Path
+
+if os.environ.get("AWEVSM_BENCH_PIN"):  # before jax starts its thread pools
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 import jax
 import jax.numpy as jnp
@@ -198,6 +205,72 @@ def bench_case(n: int, reps: int) -> dict:
         base_residual=float(scaled_residual(kite, s0, g_b)),
         dCL=abs(float(b0["CL"]) - float(r0.CL)), CL=float(r0.CL), CD=float(r0.CD),
     )  # fmt: skip
+
+
+# ------------------------------------------------------------------------ runtime
+
+#: Child-process configurations of ``--runtime``: (label, extra environment).
+RUNTIMES = (
+    ("default (asynchronous dispatch, all cores)", {}),
+    ("`JAX_CPU_ENABLE_ASYNC_DISPATCH=false`", {"JAX_CPU_ENABLE_ASYNC_DISPATCH": "false"}),
+    ("`JAX_CPU_ENABLE_ASYNC_DISPATCH=false`, pinned to one core",
+     {"JAX_CPU_ENABLE_ASYNC_DISPATCH": "false", "AWEVSM_BENCH_PIN": "1"}),
+)  # fmt: skip
+
+
+RUNTIME_REPS = 300
+
+
+def solve_times(panels: list[int], reps: int) -> dict:
+    """Median, p10, p90 [ms] of one solve and its CL, per panel count (child mode)."""
+    out = {}
+    for n in panels:
+        kite = make_kite(n)
+        alphas = case_alpha(n) + D_ALPHA * np.arange(1, reps + 4)
+        r0 = jax.block_until_ready(solve_fn(kite, make_state(case_alpha(n))))
+        t = timed(solve_fn, [(kite, make_state(a)) for a in alphas])[3:] * 1e3
+        out[n] = dict(med=float(np.median(t)), p10=float(np.percentile(t, 10)),
+                      p90=float(np.percentile(t, 90)), CL=float(r0.CL))  # fmt: skip
+    return out
+
+
+def runtime_rows(panels: list[int], reps: int) -> list[tuple[str, dict]]:
+    import json
+    import subprocess
+
+    rows = []
+    for label, env in RUNTIMES:
+        cmd = [
+            sys.executable,
+            __file__,
+            "--child",
+            "--panels",
+            ",".join(map(str, panels)),
+            "--reps",
+            str(reps),
+        ]
+        proc = subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, text=True, check=True)
+        data = json.loads(proc.stdout.strip().splitlines()[-1])
+        rows.append((label, {int(k): v for k, v in data.items()}))
+    return rows
+
+
+def fmt_runtime(rows, parent: dict, reps: int) -> list[str]:
+    panels = sorted(rows[0][1])
+    out = ["| runtime setting | " + " | ".join(f"{n} panels [ms]" for n in panels) + " | targets (31 / 100 panels) |",
+           "|---|" + "---:|" * len(panels) + "---|"]  # fmt: skip
+    for label, data in rows:
+        cells = [f"{data[n]['med']:.3f} ({data[n]['p10']:.3f}–{data[n]['p90']:.3f})" for n in panels]
+        status = ", ".join(
+            f"{n}: {'met' if data[n]['med'] <= lim else 'not met'}"
+            for n, lim in T_SOLVE_MS.items()
+            if n in data
+        )
+        out.append(f"| {label} | " + " | ".join(cells) + f" | {status or '–'} |")
+    dcl = max(abs(data[n]["CL"] - parent[n]) for _, data in rows for n in panels if n in parent)
+    out += ["", f"Median (p10–p90) of one solve over {reps} calls, each setting in its own process (solves "
+            f"only, not interleaved with jacfwd and BASELINE as above); max |ΔCL| against this process: {dcl:.1e}."]  # fmt: skip
+    return out
 
 
 # ------------------------------------------------------------------------ profile
@@ -399,10 +472,17 @@ def main(argv=None) -> int:
     ap.add_argument("--reps", type=int, default=50, help="timed calls per median (≥ 50 recommended)")
     ap.add_argument("--write", action="store_true", help="write benchmarks/results/bench_solve.md")
     ap.add_argument("--profile", action="store_true", help="add a stage breakdown at 31 and 100 panels")
+    ap.add_argument("--runtime", action="store_true", help="add solve times under other JAX runtime settings")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     panels = [int(p) for p in args.panels.split(",") if p.strip()]
     if args.reps < 1 or not panels or min(panels) < 1:
         ap.error("--reps and --panels must be positive")
+    if args.child:
+        import json
+
+        print(json.dumps(solve_times(panels, args.reps)))
+        return 0
 
     jax.config.update("jax_enable_compilation_cache", False)  # first-call times are real compiles
     jax.block_until_ready(jax.jit(lambda x: x + 1.0)(jnp.zeros(3)))  # backend start-up, not counted
@@ -451,6 +531,21 @@ def main(argv=None) -> int:
             log(f"profiling {n} panels ...")
             stages, total = profile_case(n, max(args.reps, 200))
             lines += fmt_profile(n, stages, total)
+
+    if args.runtime:
+        log("timing under other runtime settings (child processes) ...")
+        lines += [
+            "## Runtime settings",
+            "",
+            "The same solve (same compiled program) reached under other JAX runtime settings. "
+            "With asynchronous dispatch (JAX's default) each call hands the executable to a worker "
+            "thread and waits for it; synchronous dispatch runs it on the calling thread. Pinning "
+            "to one core also gives XLA a one-thread pool, so no kernel is split across threads.",
+            "",
+        ]
+        # The first ~100 calls of a fresh process run slower (allocator and caches settle).
+        reps = max(args.reps, RUNTIME_REPS)
+        lines += fmt_runtime(runtime_rows(panels, reps), {r["n"]: r["CL"] for r in rows}, reps) + [""]
 
     lines.append(f"Total benchmark time: {time.perf_counter() - t_start:.0f} s.")
     text = "\n".join(lines) + "\n"
