@@ -25,6 +25,10 @@ sweep goes.
 Usage::
 
     python benchmarks/bench_peers.py [--panels 30,100] [--reps 20] [--throughput-points 4096] [--write]
+                                     [--runtime]
+
+``--runtime`` reruns the 30-panel single solves (awevsm and AVL, 1 chordwise) in a child
+process with synchronous dispatch on one pinned core (docs/solver.md, Performance).
 
 ``--write`` also writes ``benchmarks/results/bench_peers.md``. Needs the ``bench``
 extra (``pip install ".[bench]"``: aerosandbox, optvl).
@@ -39,6 +43,8 @@ import os
 # more on this shared 2-core machine (threads spinning against other processes):
 # measured 0.35 ms → 120 ms for one 150 × 150 LU. Override with OPENBLAS_NUM_THREADS.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+if os.environ.get("AWEVSM_BENCH_PIN"):  # --runtime child: one core, before jax starts its pools
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 import argparse
 import datetime
@@ -281,6 +287,41 @@ def bench_panels(n, reps, with_ll):
     return dict(n=n, acc=acc, times=times, labels=[t.label for t in tools])
 
 
+#: ``--runtime``: the single-solve comparison rerun in a child process with these settings.
+RUNTIME_ENV = {"JAX_CPU_ENABLE_ASYNC_DISPATCH": "false", "AWEVSM_BENCH_PIN": "1"}
+
+
+def solve_only(n, reps):
+    """Median time [s] of one solve per tool (awevsm's three ways and AVL, 1 chordwise),
+    in rounds of blocks as :func:`bench_panels` (child mode of ``--runtime``)."""
+    tools = [
+        Awevsm(n, OPT_FREE, "awevsm (wake along V∞)"),
+        Awevsm(n, OPT_BODY, "awevsm (wake along x, as AVL)"),
+        AwevsmFrozen(n, OPT_BODY, "awevsm, frozen vortex system (wake along x)"),
+        Avl(n, 1),
+    ]
+    for t in tools:
+        for a in ALPHAS_DEG:
+            t.solve(a)
+    out = {t.label: [] for t in tools}
+    for i in range(max(1, reps // BLOCK)):
+        for t in tools:
+            alphas = ALPHA_REPORT + 0.01 * (i * BLOCK + np.arange(BLOCK) + 1)
+            out[t.label] += [median_time(t.solve, [(a,)]) for a in alphas]
+    for t in tools:
+        if isinstance(t, Avl):
+            import shutil
+
+            shutil.rmtree(t.dir, ignore_errors=True)
+    return {k: float(np.median(v)) for k, v in out.items()}
+
+
+def runtime_solve(n, reps):
+    cmd = [sys.executable, __file__, "--child-solve", str(n), "--reps", str(reps)]
+    proc = subprocess.run(cmd, env={**os.environ, **RUNTIME_ENV}, capture_output=True, text=True, check=True)
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
 def throughput(n, points, chunks, options, reps=2, method="auto"):
     kite = make_kite(n)
     st = awevsm.grid(alpha=np.deg2rad(np.linspace(0.0, 10.0, points)), airspeed=V, rho=RHO)
@@ -495,8 +536,16 @@ def main(argv=None) -> int:
     ap.add_argument("--throughput-points", type=int, default=4096)
     ap.add_argument("--no-liftingline", action="store_true", help="skip AeroSandbox's LiftingLine (slow)")
     ap.add_argument("--write", action="store_true", help="write benchmarks/results/bench_peers.md")
+    ap.add_argument(
+        "--runtime", action="store_true",
+        help="also time the 30-panel single solves with synchronous dispatch on one pinned core",
+    )  # fmt: skip
+    ap.add_argument("--child-solve", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     panels = [int(p) for p in args.panels.split(",")]
+    if args.child_solve:
+        print(json.dumps(solve_only(args.child_solve, max(args.reps, 100))))
+        return 0
 
     import aerosandbox
 
@@ -655,6 +704,22 @@ def main(argv=None) -> int:
         f"| (same) as one vmapped batch of 1000 (`chunk=1000`) | whole-process peak {one['peak_first_mb']:.0f} MB "
         f"| {mark(one['peak_first_mb'] / 1024 <= TARGET_RSS_GB)} |"
     )
+    if args.runtime and 30 in by_n:
+        log("single solves at 30 panels, synchronous dispatch, one core (child process) ...")
+        rt = runtime_solve(30, args.reps)
+        avl = rt["AVL, 1 chordwise"]
+        lines += ["", "### The same single solves with synchronous dispatch on one pinned core", ""]
+        lines += [
+            "A child process with `JAX_CPU_ENABLE_ASYNC_DISPATCH=false`, pinned to one core (docs/solver.md, "
+            f"Performance), 30 panels, α = {ALPHA_REPORT:g}°, median of at least 100 calls in rounds, AVL timed "
+            "in the same process:",
+            "",
+            "| tool | one solve [ms] | vs AVL, 1 chordwise |",
+            "|---|---:|---|",
+        ]
+        for lab, sec in rt.items():
+            rel = "" if lab == "AVL, 1 chordwise" else f"{mark(sec <= avl)} ({sec / avl:.2f}×)"
+            lines.append(f"| {lab} | {sec * 1e3:.3f} | {rel} |")
     lines += ["", f"Total benchmark time: {time.perf_counter() - t_start:.0f} s."]
     text = "\n".join(lines) + "\n"
     print(text, end="")
