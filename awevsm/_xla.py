@@ -7,9 +7,11 @@ and cos (scalar libm calls on CPU), that made ``sincos`` 29 % of a 100-panel sol
 ``jax.lax.optimization_barrier`` does not prevent it: XLA's CPU pipeline removes
 barriers (``cse_barrier_expander``) before fusion. A matrix product is never fused
 into its consumers, so :func:`materialize` passes the arrays through one product
-with the identity: the values are unchanged bit for bit (each output element is one
-product by 1.0 plus additions of exact zeros), and every rule of ``jax.numpy``
-(``jvp``, transposition, ``vmap``) applies.
+with the identity. Each output element is one product by 1.0 plus additions of exact
+zeros, so finite values are unchanged (−0.0 becomes +0.0), and every rule of
+``jax.numpy`` (``jvp``, transposition, ``vmap``) applies. A non-finite value would
+spread to the other entries of its row of four (0·∞ = NaN); the panels it is used
+for are finite by validation.
 """
 
 from __future__ import annotations

@@ -354,6 +354,37 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
     return [(name, ms, ms / total, note) for name, ms, note in stages], total
 
 
+def in_program_cost(n: int, reps: int, k: int = 11) -> tuple[float, float]:
+    """(one standalone call, cost per solve inside one program) [ms].
+
+    The second is ``(t(k) − t(1)) / (k − 1)`` for a jitted ``lax.fori_loop`` of k solves,
+    each of a kite whose float parameters are scaled by (1 + 1e-12·acc), acc depending on
+    the previous solve, so that XLA can hoist nothing out of the loop. The difference
+    between the two is what a call costs beyond computing.
+    """
+    kite = make_kite(n)
+
+    def many(kite, a, count):
+        def body(i, acc):
+            scaled = jax.tree_util.tree_map(
+                lambda x: x * (1 + 1e-12 * acc) if jnp.issubdtype(x.dtype, jnp.floating) else x, kite
+            )
+            return acc + awevsm.solve(scaled, make_state(a + 1e-6 * i + 1e-9 * acc), OPTIONS).CL
+
+        return lax.fori_loop(0, count, body, 0.0)
+
+    fns = [jax.jit(lambda kite, a, c=c: many(kite, a, c)) for c in (1, k)]
+    a0 = np.deg2rad(OTHER_ALPHA_DEG)
+    for f in fns:
+        jax.block_until_ready(f(kite, a0))
+    t = np.empty((2, reps))
+    for i in range(reps):
+        for j, f in enumerate(fns):
+            t[j, i] = timed(f, [(kite, a0 + D_ALPHA * i)])[0]
+    t1, tk = np.median(t, axis=1) * 1e3
+    return t1, (tk - t1) / (k - 1)
+
+
 # ------------------------------------------------------------------------- output
 
 
@@ -531,6 +562,21 @@ def main(argv=None) -> int:
             log(f"profiling {n} panels ...")
             stages, total = profile_case(n, max(args.reps, 200))
             lines += fmt_profile(n, stages, total)
+        lines += [
+            "### Cost per solve inside one program",
+            "",
+            "A jitted `lax.fori_loop` of 11 solves of slightly perturbed kites (nothing can be hoisted), "
+            "against the same program with one solve: the difference per extra solve is what a solve "
+            "computes; the rest of a standalone call is dispatch, the hand-off to XLA's threads and the "
+            "output buffers.",
+            "",
+            "| panels | standalone call [ms] | per solve inside one program [ms] |",
+            "|---:|---:|---:|",
+        ]
+        for n in (31, 100):
+            t1, per = in_program_cost(n, max(args.reps, 100))
+            lines.append(f"| {n} | {t1:.3f} | {per:.3f} |")
+        lines.append("")
 
     if args.runtime:
         log("timing under other runtime settings (child processes) ...")

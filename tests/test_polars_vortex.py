@@ -175,3 +175,26 @@ def test_trefftz_drag_equals_quadratic_form_on_two_surfaces():
                 w = np.cross(dn, r) / (2 * np.pi * (r @ r))
                 direct[i, j] += sign * np.linalg.norm(s) * (w @ n_i)
     np.testing.assert_allclose(q, direct, rtol=1e-12, atol=1e-14)
+
+
+def test_materialize_is_exact_identity_under_transformations():
+    # awevsm._xla.materialize (an identity product that stops XLA from fusing the panel
+    # geometry into every influence-matrix entry) must change no value, no derivative.
+    from awevsm._xla import materialize
+
+    rng = np.random.default_rng(1)
+    tree = {"a": jnp.asarray(rng.normal(size=(5, 3)) * 1e3), "b": jnp.asarray(rng.normal(size=7)),
+            "i": jnp.arange(4), "s": jnp.asarray(1e-300)}  # fmt: skip
+    out = jax.jit(materialize)(tree)
+    for k in tree:
+        assert out[k].dtype == tree[k].dtype and out[k].shape == tree[k].shape
+        np.testing.assert_array_equal(np.asarray(out[k]), np.asarray(tree[k]))
+
+    def f(x):
+        m = materialize({"x": x, "y": jnp.sin(x)})
+        return jnp.sum(m["x"] ** 2 + m["y"])
+
+    x = jnp.asarray(rng.normal(size=6))
+    np.testing.assert_allclose(jax.grad(f)(x), 2 * x + jnp.cos(x), rtol=1e-15)
+    np.testing.assert_allclose(jax.jacfwd(f)(x), 2 * x + jnp.cos(x), rtol=1e-15)
+    np.testing.assert_allclose(jax.vmap(f)(jnp.stack([x, 2 * x])), [f(x), f(2 * x)], rtol=1e-15)
