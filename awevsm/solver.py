@@ -256,8 +256,6 @@ def _scale(theta):
 def _newton(static: _Static, theta, gamma0):
     opts = static.options
     scale = _scale(theta)
-    # Materialise the induction matrix before the loop: fused into its first consumers
-    # XLA would lay the Biot–Savart kernel out for them and run it slower.
     aic = theta["aic"]
     n = aic[0].shape[1]
     # One (3N, N) block for the products in the loop: three (N, N) operands would each

@@ -235,7 +235,7 @@ def trefftz_drag(
     :func:`induction_matrix`. ``D/ρ = −½ Γ·(Q Γ)`` with Q from :func:`trefftz_matrix`;
     here ``Q Γ = K g`` with the shed strengths ``g`` (E,), without forming Q.
     """
-    k = _trefftz_edge_kernel(panels, wake_dir, left, core, edge_surface, panel_surface, core_cross)
+    k = _trefftz_edge_kernel(panels, wake_dir, core, edge_surface, panel_surface, core_cross)
     left = np.asarray(left)
     shed = np.zeros((k.shape[1], left.size))  # g = L Γ: a static ±1 matrix
     shed[left, np.arange(left.size)] -= 1.0
@@ -254,12 +254,12 @@ def trefftz_matrix(
 ):
     """Q (N, N) with ``Q Γ = (s_i w_i·n_i)``: the Trefftz-plane normalwash per unit Γ,
     times the projected strip length (see :func:`trefftz_drag`)."""
-    k = _trefftz_edge_kernel(panels, wake_dir, left, core, edge_surface, panel_surface, core_cross)
+    k = _trefftz_edge_kernel(panels, wake_dir, core, edge_surface, panel_surface, core_cross)
     gl, gr = _edge_sides(left)
     return gr(k) - gl(k)  # horseshoe i sheds −1 at its left edge and +1 at its right
 
 
-def _trefftz_edge_kernel(panels: Panels, wake_dir, left, core, edge_surface, panel_surface, core_cross):
+def _trefftz_edge_kernel(panels: Panels, wake_dir, core, edge_surface, panel_surface, core_cross):
     """K (N, E): s_i w_i·n_i at panel i per unit shed strength at edge k."""
     d = wake_dir / jnp.sqrt(jnp.sum(wake_dir * wake_dir))
     proj = lambda x: x - jnp.sum(x * d, -1, keepdims=True) * d  # noqa: E731
