@@ -50,6 +50,7 @@ import argparse
 import datetime
 import json
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -230,6 +231,12 @@ def median_time(fn, args_list):
     return float(np.median(out))
 
 
+def _remove_avl_dirs(tools):
+    for t in tools:
+        if isinstance(t, Avl):
+            shutil.rmtree(t.dir, ignore_errors=True)
+
+
 def bench_panels(n, reps, with_ll):
     log(f"{n} panels: setting up ...")
     tools = [
@@ -279,11 +286,7 @@ def bench_panels(n, reps, with_ll):
         )
         for t in tools
     }
-    for t in tools:
-        if isinstance(t, Avl):
-            import shutil
-
-            shutil.rmtree(t.dir, ignore_errors=True)
+    _remove_avl_dirs(tools)
     return dict(n=n, acc=acc, times=times, labels=[t.label for t in tools])
 
 
@@ -308,11 +311,7 @@ def solve_only(n, reps):
         for t in tools:
             alphas = ALPHA_REPORT + 0.01 * (i * BLOCK + np.arange(BLOCK) + 1)
             out[t.label] += [median_time(t.solve, [(a,)]) for a in alphas]
-    for t in tools:
-        if isinstance(t, Avl):
-            import shutil
-
-            shutil.rmtree(t.dir, ignore_errors=True)
+    _remove_avl_dirs(tools)
     return {k: float(np.median(v)) for k, v in out.items()}
 
 

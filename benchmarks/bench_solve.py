@@ -22,15 +22,17 @@ loads) at 31 and 100 panels, from jitted prefixes of the solve pipeline.
 ``--runtime`` adds the solve times in child processes under other JAX runtime settings:
 synchronous CPU dispatch (``JAX_CPU_ENABLE_ASYNC_DISPATCH=false``), alone and with the
 process pinned to one core. They change how a call reaches the XLA executable, not
-what it computes (the child checks CL against the parent's).
+what it computes (the table reports the children's largest |ΔCL| against the parent).
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import os
 import platform
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -235,9 +237,6 @@ def solve_times(panels: list[int], reps: int) -> dict:
 
 
 def runtime_rows(panels: list[int], reps: int) -> list[tuple[str, dict]]:
-    import json
-    import subprocess
-
     rows = []
     for label, env in RUNTIMES:
         cmd = [
@@ -510,8 +509,6 @@ def main(argv=None) -> int:
     if args.reps < 1 or not panels or min(panels) < 1:
         ap.error("--reps and --panels must be positive")
     if args.child:
-        import json
-
         print(json.dumps(solve_times(panels, args.reps)))
         return 0
 
