@@ -6,6 +6,12 @@ element here, which made it the largest cost of the Γ residual in batched sweep
 (4, 5) rational minimax approximation, relative error about 1e-16) with the quadrant
 logic of ``atan2`` in ``where`` selects, so XLA vectorises it. Its derivative is the
 derivative of the approximation, which agrees with 1/(1 + x²) to rounding.
+
+:func:`dot3` and :func:`cross3` take the products of 3-vectors in a trailing axis
+component by component. ``jnp.sum(a * b, -1)`` is a reduction and ``jnp.cross`` a
+concatenation of slices: on XLA:CPU each ends a fusion, so small arrays paid one kernel
+launch (about a microsecond each) per product; the component form is elementwise and
+fuses with its producers and consumers.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["atan2"]
+__all__ = ["atan2", "dot3", "cross3"]
 
 _P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
       -1.228866684490136173410e2, -6.485021904942025371773e1)  # fmt: skip
@@ -49,3 +55,20 @@ def atan2(y, x):
     a = jnp.where(swap, np.pi / 2 - a, a)
     a = jnp.where(x < 0, np.pi - a, a)
     return jnp.where(some, jnp.where(y < 0, -a, a), 0.0)
+
+
+def dot3(a, b):
+    """a · b over a trailing axis of length 3 (broadcasting), without a reduction."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def cross3(a, b):
+    """a × b over a trailing axis of length 3 (broadcasting), elementwise."""
+    return jnp.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )

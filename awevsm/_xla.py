@@ -40,7 +40,8 @@ def materialize(tree):
     total = sum(sizes)
     pad = (-total) % _WIDTH
     v = jnp.concatenate(flat + ([jnp.zeros(pad, flat[0].dtype)] if pad else []))
-    v = jnp.dot(v.reshape(-1, _WIDTH), jnp.eye(_WIDTH, dtype=v.dtype), precision=jax.lax.Precision.HIGHEST).reshape(-1)
+    # A NumPy identity is an HLO constant; jnp.eye would be computed (one more kernel).
+    v = jnp.dot(v.reshape(-1, _WIDTH), np.eye(_WIDTH, dtype=v.dtype), precision=jax.lax.Precision.HIGHEST).reshape(-1)
     out = list(leaves)
     for i, start, size in zip(idx, np.cumsum([0] + sizes[:-1]), sizes, strict=True):
         out[i] = v[start : start + size].reshape(jnp.shape(leaves[i]))

@@ -28,6 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._math import dot3
 from ._xla import materialize
 from .errors import InputError
 from .polars import PolarSet
@@ -49,12 +50,13 @@ PLANFORMS = ("elliptic", "rectangular", "tapered")
 _EPS2 = 1e-30
 
 
-def _norm(v, axis=-1, keepdims=False):
-    return jnp.sqrt(jnp.sum(v * v, axis=axis, keepdims=keepdims) + _EPS2)
+def _norm(v):
+    """|v| over a trailing axis of 3 (safe at zero), elementwise: no reduction kernel."""
+    return jnp.sqrt(dot3(v, v) + _EPS2)
 
 
 def _unit(v):
-    return v / _norm(v, keepdims=True)
+    return v / _norm(v)[..., None]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -316,17 +318,17 @@ def _surface_panels(spec: SurfaceSpec, p: dict):
     le_e, c_e, th_e = sections(spec, p, edge_t)
     le_m, c_m, th_m = sections(spec, p, mid_t)
 
-    ex = jnp.array([1.0, 0.0, 0.0])
+    ex = np.array([1.0, 0.0, 0.0])
     # Spanwise direction of each panel, projected normal to x (streamwise sections).
-    span_vec = le_e[1:] - le_e[:-1]
-    span_vec = span_vec.at[:, 0].set(0.0)
+    d_le = le_e[1:] - le_e[:-1]
+    span_vec = jnp.stack([jnp.zeros_like(d_le[:, 0]), d_le[:, 1], d_le[:, 2]], axis=-1)
     width = _norm(span_vec)
     c_pad = jnp.concatenate([c_m[:1], c_m, c_m[-1:]])
     edge_chord = 0.5 * (c_pad[:-1] + c_pad[1:])
     w_pad = jnp.concatenate([width[:1], width, width[-1:]])
     edge_width = 0.5 * (w_pad[:-1] + w_pad[1:])
     y_hat = span_vec / width[:, None]
-    n_mid = jnp.cross(ex, y_hat)
+    n_mid = jnp.stack([jnp.zeros_like(y_hat[:, 0]), -y_hat[:, 2], y_hat[:, 1]], axis=-1)  # x̂ × ŷ
     # Edge normals: mean of the adjacent panels' normals (ends: their only panel).
     n_pad = jnp.concatenate([n_mid[:1], n_mid, n_mid[-1:]], axis=0)
     n_edge = _unit(n_pad[:-1] + n_pad[1:])

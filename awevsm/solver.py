@@ -33,7 +33,7 @@ import jax.scipy.linalg as jsl
 import numpy as np
 
 from . import polars as _polars
-from ._math import atan2
+from ._math import atan2, dot3
 from .errors import InputError
 
 __all__ = ["SolverOptions", "Status", "residual", "jacobian", "induced", "solve_gamma", "chord_solve_batch"]
@@ -132,8 +132,8 @@ class _Static:
 def _target(static: _Static, U, theta):
     """Γ that the polar asks for at relative velocities U (N,3), its U-gradient, α."""
     x_hat, z_hat, chord, v_perp = theta["x_hat"], theta["z_hat"], theta["chord"], theta["v_perp"]
-    ux = jnp.sum(U * x_hat, -1)
-    uz = jnp.sum(U * z_hat, -1)
+    ux = dot3(U, x_hat)
+    uz = dot3(U, z_hat)
     alpha = atan2(uz, ux)
     delta = theta.get("delta")  # flap deflection per panel (polar controls), or None
     cl_fn = lambda a: _polars.evaluate(theta["polars"], static.index, a, delta, static.weight)[0]  # noqa: E731
@@ -174,7 +174,8 @@ def jacobian(static: _Static, gamma, theta):
 
 def _jacobian_from_grad(grad, aic):
     n = grad.shape[0]
-    return jnp.eye(n) - (grad[:, 0:1] * aic[0] + grad[:, 1:2] * aic[1] + grad[:, 2:3] * aic[2])
+    # A NumPy identity is a compile-time constant; jnp.eye is computed at run time.
+    return np.eye(n) - (grad[:, 0:1] * aic[0] + grad[:, 1:2] * aic[1] + grad[:, 2:3] * aic[2])
 
 
 _STEPS = jnp.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
@@ -290,7 +291,7 @@ def _newton(static: _Static, theta, gamma0):
         done = jnp.logical_or(res <= opts.tol, jnp.logical_not(jnp.all(jnp.isfinite(f_new))))
         return cand[pick], f_new, Uc[pick], Gc[pick], k + 1, done
 
-    U0 = _velocity(gamma0, theta)
+    U0 = theta["v_cp"] + (aic_cat @ gamma0).reshape(3, n).T
     t0, G0, _ = _target(static, U0, theta)
     f0 = gamma0 - t0
     done0 = jnp.max(jnp.abs(f0)) / scale <= opts.tol
@@ -352,8 +353,12 @@ def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
     g0 = jnp.zeros((b, n)) if gamma0 is None else jnp.broadcast_to(gamma0, (b, n))
     tol_stop = max(opts.tol * 1e-2, 1e-15)
 
+    # One (3N, N) product per step, with the operands in their natural layout: three
+    # products g Aₖᵀ would transpose a matrix each, every step.
+    aic_cat = jnp.concatenate(aic, axis=0)
+
     def residual_b(g):
-        U = theta["v_cp"] + jnp.stack([g @ a.T for a in aic], axis=-1)
+        U = theta["v_cp"] + jnp.transpose((aic_cat @ g.T).reshape(3, n, b), (2, 1, 0))
         f = g - target(U, theta)
         return f, jnp.max(jnp.abs(f), axis=-1) / scale
 
@@ -362,7 +367,7 @@ def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
 
     def body(c):
         g, f, res, active, k, it = c
-        g1 = jnp.where(active[:, None], g - f @ j_inv.T, g)
+        g1 = jnp.where(active[:, None], g - (j_inv @ f.T).T, g)
         f1, res1 = residual_b(g1)
         ok = jnp.isfinite(res1) & (res1 < 10.0 * res + 1e-300)
         # A point that fails keeps its last iterate; one that converged stops moving.

@@ -102,13 +102,20 @@ def state(alpha_deg: float, beta=0.0) -> awevsm.State:
     )  # fmt: skip
 
 
+def _read(r):
+    """CL, CD, CDi_ff as Python floats, as AVL's harness returns them. ``np.asarray`` on a
+    CPU jax array is a view (about 2 µs); ``float(x)`` costs about 10 µs and
+    ``jax.device_get`` about 20 µs per array here (docs/solver.md, Performance), which
+    would be most of what is compared with AVL."""
+    return tuple(float(np.asarray(x)) for x in (r.CL, r.CD, r.CDi_ff))
+
+
 class Awevsm:
     def __init__(self, n, options, label):
         self.kite, self.options, self.label = make_kite(n), options, label
 
     def solve(self, a):
-        r = awevsm.solve(self.kite, state(a), self.options)
-        return tuple(float(x) for x in jax.device_get((r.CL, r.CD, r.CDi_ff)))
+        return _read(awevsm.solve(self.kite, state(a), self.options))
 
     def sweep(self, alphas):
         r = awevsm.sweep(self.kite, awevsm.grid(alpha=np.deg2rad(alphas), airspeed=V, rho=RHO), self.options)
@@ -129,8 +136,7 @@ class AwevsmFrozen(Awevsm):
         self.system = jax.block_until_ready(freeze(self.kite, options))
 
     def solve(self, a):
-        r = solve_frozen(self.system, self.kite, state(a), self.options)
-        return tuple(float(x) for x in jax.device_get((r.CL, r.CD, r.CDi_ff)))
+        return _read(solve_frozen(self.system, self.kite, state(a), self.options))
 
 
 class Avl:

@@ -19,9 +19,9 @@ Usage::
 ``--write`` also writes the output to ``benchmarks/results/bench_solve.md``.
 ``--profile`` adds a breakdown of one solve (geometry, induction matrices, Newton,
 loads) at 31 and 100 panels, from jitted prefixes of the solve pipeline.
-``--runtime`` adds the solve times in child processes under other JAX runtime settings:
-synchronous CPU dispatch (``JAX_CPU_ENABLE_ASYNC_DISPATCH=false``), alone and with the
-process pinned to one core. They change how a call reaches the XLA executable, not
+``--runtime`` adds the solve times in child processes under other runtime settings:
+synchronous CPU dispatch (``JAX_CPU_ENABLE_ASYNC_DISPATCH=false``), the process pinned
+to one core, and both. They change how a call reaches the XLA executable, not
 what it computes (the table reports the children's largest |ΔCL| against the parent).
 """
 
@@ -215,6 +215,7 @@ def bench_case(n: int, reps: int) -> dict:
 RUNTIMES = (
     ("default (asynchronous dispatch, all cores)", {}),
     ("`JAX_CPU_ENABLE_ASYNC_DISPATCH=false`", {"JAX_CPU_ENABLE_ASYNC_DISPATCH": "false"}),
+    ("pinned to one core (asynchronous dispatch)", {"AWEVSM_BENCH_PIN": "1"}),
     ("`JAX_CPU_ENABLE_ASYNC_DISPATCH=false`, pinned to one core",
      {"JAX_CPU_ENABLE_ASYNC_DISPATCH": "false", "AWEVSM_BENCH_PIN": "1"}),
 )  # fmt: skip
