@@ -16,7 +16,7 @@ import numpy as np
 
 from . import polars as _polars
 from . import vortex
-from ._math import atan2
+from ._math import atan2, cross3, dot3
 from .errors import InputError
 from .geometry import (
     Kite,
@@ -133,7 +133,7 @@ def _wake_dir(state: State, options: SolverOptions):
 
 def _local_wind(points, state: State, ref):
     omega = state.omega(ref["span"], ref["chord"])
-    return state.velocity[None, :] - jnp.cross(omega[None, :], points - ref["point"][None, :])
+    return state.velocity[None, :] - cross3(omega[None, :], points - ref["point"][None, :])
 
 
 def _control_vector(kite: Kite, state: State):
@@ -256,7 +256,7 @@ def _shared_theta(kite: Kite, panels: Panels, aic):
 def _point_data(kite: Kite, state: State, panels: Panels, ref, cp):
     """The entries of the Γ problem that depend on the state (``solver.BATCHED``)."""
     v_cp = _local_wind(cp, state, ref)
-    v_perp = jnp.sqrt(jnp.sum(v_cp * panels.x_hat, -1) ** 2 + jnp.sum(v_cp * panels.z_hat, -1) ** 2 + 1e-30)
+    v_perp = jnp.sqrt(dot3(v_cp, panels.x_hat) ** 2 + dot3(v_cp, panels.z_hat) ** 2 + 1e-30)
     dcl, _, delta = control_effects(kite, state)
     out = dict(v_cp=v_cp, v_perp=v_perp, delta_cl=dcl)
     if delta is not None:
@@ -272,11 +272,21 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Res
     return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
 
 
-def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, q_ff=None) -> Result:
-    """Section and total loads, coefficients and the far-field drag from a solved Γ
-    (``q_ff``: a precomputed ``vortex.trefftz_matrix``)."""
-    u_cp = theta["v_cp"] + induced(theta["aic"], gamma)
-    alpha_cp = atan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
+def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None) -> Result:
+    """Section and total loads, coefficients and the far-field drag from a solved Γ.
+
+    ``stacked`` (7N, N): the induction matrices at the control points and at the
+    aerodynamic centres and the Trefftz drag matrix in one block
+    (``frozen.FrozenSystem.matrices``), for one product instead of seven.
+    """
+    if stacked is None:
+        w_cp, w_ac, q_gamma = induced(theta["aic"], gamma), induced(aic_ac, gamma), None
+    else:
+        n = gamma.shape[0]
+        w = stacked @ gamma
+        w_cp, w_ac, q_gamma = w[: 3 * n].reshape(3, n).T, w[3 * n : 6 * n].reshape(3, n).T, w[6 * n :]
+    u_cp = theta["v_cp"] + w_cp
+    alpha_cp = atan2(dot3(u_cp, panels.z_hat), dot3(u_cp, panels.x_hat))
     cl, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, theta.get("delta"), static.weight)
     cl = cl + theta["delta_cl"]
     _, dcm, _ = control_effects(kite, state)
@@ -284,19 +294,19 @@ def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, stat
         cm = cm + dcm
 
     # LLT: the control points are the aerodynamic centres (and no self-term was added).
-    u_ac = _local_wind(panels.ac, state, ref) + induced(aic_ac, gamma)
+    u_ac = _local_wind(panels.ac, state, ref) + w_ac
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)
-    moment = jnp.sum(jnp.cross(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
+    moment = jnp.sum(cross3(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
     q_inf = 0.5 * state.rho * state.airspeed**2
     coef = coefficients(force, moment, state.alpha, state.beta, q_inf, ref)
-    if q_ff is None:
+    if q_gamma is None:
         d_ff = vortex.trefftz_drag(
             panels, gamma, _wake_dir(state, options), edge_left(kite.spec), options.core,
             edge_surface(kite.spec), panel_surface(kite.spec), options.core_cross,
         )  # fmt: skip
     else:
-        d_ff = -0.5 * jnp.sum(gamma * (q_ff @ gamma))
+        d_ff = -0.5 * jnp.sum(gamma * q_gamma)
     cdi_ff = state.rho * d_ff / (q_inf * ref["area"])
     return Result(
         **coef, CDi_ff=cdi_ff, force=force, moment=moment, gamma=gamma, alpha_eff=alpha_cp, cl=cl,

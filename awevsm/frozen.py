@@ -23,6 +23,7 @@ import dataclasses
 from functools import partial
 
 import jax
+import jax.numpy as jnp
 
 from .aero import Result, _loads, _point_theta, _static, _trefftz_matrix, _vortex_system, reference_inverse
 from .errors import InputError
@@ -42,20 +43,39 @@ class FrozenSystem:
         panels: the panels (:func:`awevsm.build_panels`).
         ref: reference values (area, span, chord, point).
         cp: control points (N, 3) [m].
-        aic: induction matrix at the control points, three (N, N) components, with the
-            VSM self-term.
-        aic_ac: induction matrix at the aerodynamic centres, three (N, N).
+        matrices: (7N, N), the matrices that multiply Γ, stacked so that one product
+            gives every induced quantity of a solve: the induction matrix at the
+            control points (three components, with the VSM self-term), at the
+            aerodynamic centres (three), and the Trefftz-plane drag matrix
+            (``vortex.trefftz_matrix``). Read them as :attr:`aic`, :attr:`aic_ac`
+            and :attr:`q_ff`.
         j_inv: inverse Γ Jacobian at the reference state (N, N).
-        q_ff: Trefftz-plane drag matrix (N, N) (``vortex.trefftz_matrix``).
     """
 
     panels: Panels
     ref: dict
     cp: jax.Array
-    aic: tuple
-    aic_ac: tuple
+    matrices: jax.Array
     j_inv: jax.Array
-    q_ff: jax.Array
+
+    def _block(self, k):
+        n = self.matrices.shape[-1]
+        return self.matrices[k * n : (k + 1) * n]
+
+    @property
+    def aic(self) -> tuple:
+        """Induction matrix at the control points, three (N, N) components."""
+        return tuple(self._block(k) for k in range(3))
+
+    @property
+    def aic_ac(self) -> tuple:
+        """Induction matrix at the aerodynamic centres, three (N, N) components."""
+        return tuple(self._block(k) for k in range(3, 6))
+
+    @property
+    def q_ff(self) -> jax.Array:
+        """Trefftz-plane drag matrix (N, N): D_ff = −½ Γ·Q Γ."""
+        return self._block(6)
 
 
 def _check(options: SolverOptions):
@@ -84,7 +104,8 @@ def freeze(kite: Kite, options: SolverOptions = SolverOptions(wake="body"), refe
 def _freeze(kite: Kite, reference: State, options: SolverOptions) -> FrozenSystem:
     panels, ref, cp, aic, aic_ac = _vortex_system(kite, reference, options)
     q_ff = _trefftz_matrix(kite, panels, reference, options)
-    return FrozenSystem(panels, ref, cp, aic, aic_ac, reference_inverse(kite, reference, options), q_ff)
+    matrices = jnp.concatenate([*aic, *aic_ac, q_ff], axis=0)
+    return FrozenSystem(panels, ref, cp, matrices, reference_inverse(kite, reference, options))
 
 
 def solve_frozen(
@@ -103,19 +124,13 @@ def _solve_frozen(system: FrozenSystem, kite: Kite, state: State, options: Solve
     theta = _point_theta(kite, state, system.panels, system.ref, system.cp, system.aic)
     one = {k: (v[None] if k in BATCHED else v) for k, v in theta.items()}  # a batch of one
     g_chord, chord = chord_solve_batch(static, jax.lax.stop_gradient(one), system.j_inv)
-    gamma, status = solve_gamma(static, theta, jax.lax.stop_gradient(g_chord[0]))
+    chord_one = jax.tree_util.tree_map(lambda x: x[0], chord)
+    gamma, status = solve_gamma(static, theta, jax.lax.stop_gradient(g_chord[0]), known=chord_one)
     # Iterations: the chord steps plus the Newton steps after them (0 when converged).
     status = dataclasses.replace(status, iterations=status.iterations + chord.iterations[0])
+    # The contiguous blocks of system.matrices are free slices; one product gives the
+    # loads' induced velocities and the Trefftz drag (seven products otherwise).
     return _loads(
-        kite,
-        state,
-        options,
-        static,
-        system.panels,
-        system.ref,
-        theta,
-        system.aic_ac,
-        gamma,
-        status,
-        system.q_ff,
-    )
+        kite, state, options, static, system.panels, system.ref, theta, system.aic_ac, gamma, status,
+        stacked=system.matrices,
+    )  # fmt: skip

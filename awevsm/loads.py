@@ -22,22 +22,20 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from ._math import cross3, dot3
+
 __all__ = ["panel_forces", "coefficients"]
-
-
-def _dot(a, b):
-    return jnp.sum(a * b, axis=-1)
 
 
 def panel_forces(panels, gamma, u_ac, u_cp, cd, cm, rho):
     """Force (N,3) [N] on each panel and section moment (N,3) [N m] about its ac."""
     l_vec = panels.B - panels.A
-    f_inv = rho * gamma[:, None] * jnp.cross(u_ac, l_vec)
-    ux = _dot(u_ac, panels.x_hat)
-    uz = _dot(u_ac, panels.z_hat)
+    f_inv = rho * gamma[:, None] * cross3(u_ac, l_vec)
+    ux = dot3(u_ac, panels.x_hat)
+    uz = dot3(u_ac, panels.z_hat)
     u_perp = ux[:, None] * panels.x_hat + uz[:, None] * panels.z_hat
     drag_dir = u_perp / jnp.sqrt(ux * ux + uz * uz + 1e-30)[:, None]
-    q_cp = 0.5 * rho * (_dot(u_cp, panels.x_hat) ** 2 + _dot(u_cp, panels.z_hat) ** 2)
+    q_cp = 0.5 * rho * (dot3(u_cp, panels.x_hat) ** 2 + dot3(u_cp, panels.z_hat) ** 2)
     area = panels.chord * panels.width
     f_visc = (q_cp * area * cd)[:, None] * drag_dir
     m_sec = (q_cp * area * panels.chord * cm)[:, None] * panels.y_hat
@@ -52,8 +50,8 @@ def coefficients(force, moment, alpha, beta, q_inf, ref):
     e_drag = jnp.stack([ca * cb, -sb, sa * cb])
     e_lift = jnp.stack([-sa, 0.0 * sa, ca])
     qS = q_inf * S
-    CD = jnp.dot(force, e_drag) / qS
-    CL = jnp.dot(force, e_lift) / qS
+    CD = dot3(force, e_drag) / qS
+    CL = dot3(force, e_lift) / qS
     CY = force[1] / qS
     Cl = -moment[0] / (qS * b)
     Cm = moment[1] / (qS * c)

@@ -302,16 +302,26 @@ def _newton(static: _Static, theta, gamma0):
     return g, jnp.stack([conv.astype(g.dtype), res, k.astype(g.dtype)])
 
 
+def _newton_unless_converged(static: _Static, theta, gamma0, known):
+    """Newton from ``gamma0``, unless ``known = [converged, residual]`` says that
+    ``gamma0`` already is a root (a chord iteration found it): then no kernel of the
+    iteration runs, not even the residual and Jacobian it would start from."""
+    done = jnp.stack([jnp.ones_like(known[1]), known[1], jnp.zeros_like(known[1])])
+    return jax.lax.cond(known[0] > 0.5, lambda: (gamma0, done), lambda: _newton(static, theta, gamma0))
+
+
 @partial(jax.custom_jvp, nondiff_argnums=(0,))
-def _root(static: _Static, theta, gamma0):
-    return _newton(static, theta, gamma0)
+def _root(static: _Static, theta, gamma0, known=None):
+    if known is None:
+        return _newton(static, theta, gamma0)
+    return _newton_unless_converged(static, theta, gamma0, known)
 
 
 @_root.defjvp
 def _root_jvp(static, primals, tangents):
-    theta, gamma0 = primals
-    dtheta, _ = tangents
-    gamma, aux = _root(static, theta, gamma0)
+    theta, gamma0, known = primals
+    dtheta = tangents[0]
+    gamma, aux = _root(static, theta, gamma0, known)
     _, dF = jax.jvp(lambda th: residual(static, gamma, th), (theta,), (dtheta,))
     lu = _lu_factor(static.options, jacobian(static, gamma, theta))
     dgamma = -_lu_solve(static.options, lu, dF)
@@ -390,8 +400,12 @@ def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
     return g, Status(conv, res, it)
 
 
-def solve_gamma(static: _Static, theta: dict, gamma0=None):
+def solve_gamma(static: _Static, theta: dict, gamma0=None, known: Status | None = None):
     """Solve F(Γ) = 0. Returns ``(gamma, Status)``; differentiable in ``theta``.
+
+    ``known``: the status of ``gamma0`` from another method on the same residual
+    (``chord_solve_batch``); where it says converged, Newton is skipped and that status
+    (with 0 iterations) returned. The derivative rule is the same either way.
 
     ``theta`` holds ``v_cp`` (N,3) local freestream at the control points, ``aic``
     the induction matrix as three (N, N) components ``(AIC_x, AIC_y, AIC_z)``
@@ -401,6 +415,9 @@ def solve_gamma(static: _Static, theta: dict, gamma0=None):
     """
     if gamma0 is None:
         gamma0 = jnp.zeros(theta["chord"].shape[0])
-    gamma, aux = _root(static, theta, jax.lax.stop_gradient(gamma0))
+    k = None
+    if known is not None:
+        k = jax.lax.stop_gradient(jnp.stack([jnp.asarray(known.converged, float), jnp.asarray(known.residual, float)]))
+    gamma, aux = _root(static, theta, jax.lax.stop_gradient(gamma0), k)
     aux = jax.lax.stop_gradient(aux)
     return gamma, Status(aux[0] > 0.5, aux[1], aux[2].astype(jnp.int32))

@@ -385,6 +385,34 @@ def in_program_cost(n: int, reps: int, k: int = 11) -> tuple[float, float]:
     return t1, (tk - t1) / (k - 1)
 
 
+#: ``--profile``: ways of reading a solved Result, (label, function of the Result).
+READS = (
+    ("`np.asarray(r.CL)`", lambda r: np.asarray(r.CL)),
+    ("`float(r.CL)`", lambda r: float(r.CL)),
+    ("`r.CL.item()`", lambda r: r.CL.item()),
+    ("`jax.device_get(r.CL)`", lambda r: jax.device_get(r.CL)),
+    ("`jax.block_until_ready(r)` (all 18 arrays, already computed)", lambda r: jax.block_until_ready(r)),
+    ("`jax.tree_util.tree_map(np.asarray, r)` (all 18 arrays)", lambda r: jax.tree_util.tree_map(np.asarray, r)),
+    ("`jax.device_get(r)` (all 18 arrays)", lambda r: jax.device_get(r)),
+)
+
+
+def read_costs(n: int, reps: int) -> list[tuple[str, float]]:
+    """Median time [µs] of each way of reading a Result (``READS``), each timed on a
+    fresh, already computed Result (a jax array caches its NumPy value once read)."""
+    kite = make_kite(n)
+    alphas = case_alpha(n) + D_ALPHA * np.arange(1, reps + 1)
+    t = np.empty((len(READS), reps))
+    for i, a in enumerate(alphas):
+        for j, (_, read) in enumerate(READS):
+            r = jax.block_until_ready(solve_fn(kite, make_state(a)))
+            t0 = time.perf_counter()
+            read(r)
+            t[j, i] = time.perf_counter() - t0
+    med = np.median(t[:, min(50, reps // 2) :], axis=1) * 1e6
+    return [(label, float(m)) for (label, _), m in zip(READS, med, strict=True)]
+
+
 # ------------------------------------------------------------------------- output
 
 
@@ -574,6 +602,17 @@ def main(argv=None) -> int:
         for n in (31, 100):
             t1, per = in_program_cost(n, max(args.reps, 100))
             lines.append(f"| {n} | {t1:.3f} | {per:.3f} |")
+        lines += [
+            "",
+            "### Reading a result (31 panels)",
+            "",
+            "A jax array on the CPU converts to NumPy without a copy, but the ways of asking for it "
+            "differ in cost; the cheapest is `np.asarray`. Median over fresh results:",
+            "",
+            "| read | µs |",
+            "|---|---:|",
+        ]
+        lines += [f"| {label} | {us:.1f} |" for label, us in read_costs(31, max(args.reps, 300))]
         lines.append("")
 
     if args.runtime:
@@ -581,10 +620,11 @@ def main(argv=None) -> int:
         lines += [
             "## Runtime settings",
             "",
-            "The same solve (same compiled program) reached under other JAX runtime settings. "
+            "The same solve (same compiled program) reached under other runtime settings. "
             "With asynchronous dispatch (JAX's default) each call hands the executable to a worker "
-            "thread and waits for it; synchronous dispatch runs it on the calling thread. Pinning "
-            "to one core also gives XLA a one-thread pool, so no kernel is split across threads.",
+            "thread and waits for it; synchronous dispatch runs it on the calling thread. A process "
+            "pinned to one core before JAX starts gets an XLA intra-op pool of one thread, so the "
+            "executor never hands kernels to a second core and waits for them there.",
             "",
         ]
         # The first ~100 calls of a fresh process run slower (allocator and caches settle).
