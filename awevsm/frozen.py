@@ -7,9 +7,10 @@ solves a new operating point without rebuilding anything:
 
 1. a chord iteration with the stored inverse Jacobian (a few matrix–vector products,
    no factorisation), then
-2. the damped Newton method of :func:`awevsm.solve`, started from that Γ: where the
-   chord iteration converged Newton only checks the residual and stops; where it did
-   not (far from the reference, past stall) Newton finishes the job.
+2. the damped Newton method of :func:`awevsm.solve`, started from that Γ, where the
+   chord iteration did not converge (far from the reference, past stall). Where it did
+   (it stops at tol/100), Newton is skipped: a ``lax.cond`` inside the root, whose
+   implicit derivative rule is the same either way.
 
 The result is :func:`awevsm.solve`'s: the same root (coefficients to ~1e-13), the same
 status, and derivatives with respect to the state by the same implicit rule

@@ -32,6 +32,7 @@ import datetime
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -413,6 +414,49 @@ def read_costs(n: int, reps: int) -> list[tuple[str, float]]:
     return [(label, float(m)) for (label, _), m in zip(READS, med, strict=True)]
 
 
+def kernel_times(n: int, reps: int, top: int = 12) -> tuple[list[tuple[str, float, float]], int]:
+    """Per-kernel time of one solve [µs], from XLA:CPU's own trace events.
+
+    The solve is compiled with ``xla_cpu_enable_xprof_traceme`` (an option of this one
+    executable) and run under ``jax.profiler.trace``; every kernel (thunk) is then an
+    event named after its HLO instruction. Returns the ``top`` kernels by time per
+    solve as (name, µs per solve, calls per solve), and the number of distinct
+    kernels. Tracing adds roughly 0.5 µs to every kernel call, so small kernels read
+    dearer than they are; use it to find the large ones.
+    """
+    import collections
+    import shutil
+    import tempfile
+
+    kite = make_kite(n)
+    f = jax.jit(
+        lambda k, s: awevsm.solve(k, s, OPTIONS), compiler_options={"xla_cpu_enable_xprof_traceme": True}
+    )
+    states = [make_state(case_alpha(n) + D_ALPHA * i) for i in range(reps)]
+    for st in states[:50]:
+        jax.block_until_ready(f(kite, st))
+    d = tempfile.mkdtemp(prefix="awevsm_trace_")
+    try:
+        with jax.profiler.trace(d):
+            for st in states:
+                jax.block_until_ready(f(kite, st))
+        data = jax.profiler.ProfileData.from_file(str(next(Path(d).rglob("*.xplane.pb"))))
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+    total, count = collections.Counter(), collections.Counter()
+    for plane in data.planes:
+        for line in plane.lines:
+            for ev in line.events:
+                total[ev.name] += ev.duration_ns
+                count[ev.name] += 1
+    # Kernel events carry HLO instruction names (lower case); the runtime's own spans do
+    # not. Loops and conditionals contain kernels that are counted on their own.
+    hlo = [k for k in total if re.fullmatch(r"[a-z][a-z0-9_\-]*(\.\d+)?", k)
+           and not k.startswith(("while", "cond"))]  # fmt: skip
+    rows = sorted(((k, total[k] / reps / 1e3, count[k] / reps) for k in hlo), key=lambda r: -r[1])
+    return rows[:top], len(hlo)
+
+
 # ------------------------------------------------------------------------- output
 
 
@@ -614,6 +658,20 @@ def main(argv=None) -> int:
         ]
         lines += [f"| {label} | {us:.1f} |" for label, us in read_costs(31, max(args.reps, 300))]
         lines.append("")
+        for n in (31, 100):
+            log(f"kernel trace at {n} panels ...")
+            krows, nk = kernel_times(n, max(args.reps, 200))
+            lines += [
+                f"### Largest kernels of one solve, {n} panels (XLA trace events)",
+                "",
+                f"{nk} distinct kernels; the solve compiled with `xla_cpu_enable_xprof_traceme` and run under "
+                "`jax.profiler.trace` (tracing adds about 0.5 µs per kernel call).",
+                "",
+                "| kernel (HLO name) | µs per solve | calls per solve |",
+                "|---|---:|---:|",
+            ]
+            lines += [f"| `{k}` | {us:.1f} | {c:.0f} |" for k, us, c in krows]
+            lines.append("")
 
     if args.runtime:
         log("timing under other runtime settings (child processes) ...")

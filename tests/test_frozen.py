@@ -38,7 +38,7 @@ def test_frozen_equals_solve(system, alpha_deg, beta_deg, rates):
     ref = awevsm.solve(KITE, st, BODY)
     assert bool(r.converged) and bool(ref.converged)
     for c in COEFFS:
-        # The chord steps stop at tol/100 and Newton checks the root: the same root.
+        # The chord steps stop at tol/100 (Newton is then skipped): the same root.
         np.testing.assert_allclose(
             float(getattr(r, c)), float(getattr(ref, c)), rtol=1e-11, atol=1e-14, err_msg=c
         )
