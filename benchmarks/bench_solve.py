@@ -665,12 +665,14 @@ def main(argv=None) -> int:
                 f"### Largest kernels of one solve, {n} panels (XLA trace events)",
                 "",
                 f"{nk} distinct kernels; the solve compiled with `xla_cpu_enable_xprof_traceme` and run under "
-                "`jax.profiler.trace` (tracing adds about 0.5 µs per kernel call).",
+                "`jax.profiler.trace`. Tracing adds about 0.5 µs to every kernel call, so kernels called "
+                "hundreds of times for a few operations each (the row swaps of `lu_pivots_to_permutation`, "
+                "a loop of N steps per LU) read far dearer than they run.",
                 "",
-                "| kernel (HLO name) | µs per solve | calls per solve |",
-                "|---|---:|---:|",
+                "| kernel (HLO name) | µs per solve | calls per solve | µs per call |",
+                "|---|---:|---:|---:|",
             ]
-            lines += [f"| `{k}` | {us:.1f} | {c:.0f} |" for k, us, c in krows]
+            lines += [f"| `{k}` | {us:.1f} | {c:.0f} | {us / c:.2f} |" for k, us, c in krows]
             lines.append("")
 
     if args.runtime:
