@@ -417,7 +417,9 @@ def solve_gamma(static: _Static, theta: dict, gamma0=None, known: Status | None 
         gamma0 = jnp.zeros(theta["chord"].shape[0])
     k = None
     if known is not None:
-        k = jax.lax.stop_gradient(jnp.stack([jnp.asarray(known.converged, float), jnp.asarray(known.residual, float)]))
+        k = jax.lax.stop_gradient(
+            jnp.stack([jnp.asarray(known.converged, float), jnp.asarray(known.residual, float)])
+        )
     gamma, aux = _root(static, theta, jax.lax.stop_gradient(gamma0), k)
     aux = jax.lax.stop_gradient(aux)
     return gamma, Status(aux[0] > 0.5, aux[1], aux[2].astype(jnp.int32))

@@ -50,7 +50,9 @@ ALPHA, V, RHO = np.deg2rad(5.0), 20.0, 1.225
 
 def load_ref(ref: str, into: Path):
     """Import the ``awevsm`` package of git ``ref`` as ``awevsm_ref``."""
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref, "awevsm"], capture_output=True, check=True)
+    archive = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", ref, "awevsm"], capture_output=True, check=True
+    )
     subprocess.run(["tar", "-x", "-C", str(into), "--transform", "s/^awevsm/awevsm_ref/"], input=archive.stdout,
                    check=True)  # fmt: skip
     sys.path.insert(0, str(into))
@@ -104,7 +106,7 @@ def main(argv=None) -> int:
     lines = [
         "# A/B: the working tree against a git ref, in one process",
         "",
-        f"- date: {datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds')}",
+        f"- date: {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}",
         f"- ref: `{args.ref}` ({rev}); working tree at HEAD {head} plus uncommitted changes, if any",
         f"- jax {jax.__version__}; {os.cpu_count()} CPUs, {len(os.sched_getaffinity(0))} usable by this process",
         f"- command: `python benchmarks/bench_ab.py {' '.join(argv if argv is not None else sys.argv[1:])}`",

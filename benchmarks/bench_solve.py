@@ -393,7 +393,10 @@ READS = (
     ("`r.CL.item()`", lambda r: r.CL.item()),
     ("`jax.device_get(r.CL)`", lambda r: jax.device_get(r.CL)),
     ("`jax.block_until_ready(r)` (all 18 arrays, already computed)", lambda r: jax.block_until_ready(r)),
-    ("`jax.tree_util.tree_map(np.asarray, r)` (all 18 arrays)", lambda r: jax.tree_util.tree_map(np.asarray, r)),
+    (
+        "`jax.tree_util.tree_map(np.asarray, r)` (all 18 arrays)",
+        lambda r: jax.tree_util.tree_map(np.asarray, r),
+    ),
     ("`jax.device_get(r)` (all 18 arrays)", lambda r: jax.device_get(r)),
 )
 
