@@ -9,9 +9,9 @@ derivative of the approximation, which agrees with 1/(1 + x²) to rounding.
 
 :func:`dot3` and :func:`cross3` take the products of 3-vectors in a trailing axis
 component by component. ``jnp.sum(a * b, -1)`` is a reduction and ``jnp.cross`` a
-concatenation of slices: on XLA:CPU each ends a fusion, so small arrays paid one kernel
-launch (about a microsecond each) per product; the component form is elementwise and
-fuses with its producers and consumers.
+concatenation of slices; the component form is elementwise, so XLA fuses it with its
+producers and consumers, under ``jvp`` and ``vmap`` as well (measured in
+docs/solver.md, Performance).
 """
 
 from __future__ import annotations
