@@ -28,13 +28,16 @@ what it computes (the table reports the children's largest |ΔCL| against the pa
 from __future__ import annotations
 
 import argparse
+import collections
 import datetime
 import json
 import os
 import platform
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -427,10 +430,6 @@ def kernel_times(n: int, reps: int, top: int = 12) -> tuple[list[tuple[str, floa
     kernels. Tracing adds roughly 0.5 µs to every kernel call, so small kernels read
     dearer than they are; use it to find the large ones.
     """
-    import collections
-    import shutil
-    import tempfile
-
     kite = make_kite(n)
     f = jax.jit(
         lambda k, s: awevsm.solve(k, s, OPTIONS), compiler_options={"xla_cpu_enable_xprof_traceme": True}
