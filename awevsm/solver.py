@@ -311,7 +311,9 @@ def _newton_unless_converged(static: _Static, theta, gamma0, known):
 
 
 @partial(jax.custom_jvp, nondiff_argnums=(0,))
-def _root(static: _Static, theta, gamma0, known=None):
+def _root(static: _Static, theta, gamma0, known):
+    """Γ solving F(Γ) = 0 from ``gamma0``; ``known``: None, or the [converged, residual]
+    of ``gamma0`` (see :func:`solve_gamma`)."""
     if known is None:
         return _newton(static, theta, gamma0)
     return _newton_unless_converged(static, theta, gamma0, known)

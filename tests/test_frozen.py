@@ -45,6 +45,32 @@ def test_frozen_equals_solve(system, alpha_deg, beta_deg, rates):
     np.testing.assert_allclose(r.gamma, ref.gamma, rtol=1e-10, atol=1e-13)
 
 
+def test_frozen_matrices_are_the_solve_matrices(system):
+    # FrozenSystem.matrices stacks [AIC_cp (3 components), AIC_ac (3), Q_ff]; its block
+    # views must be the matrices awevsm.solve builds for the same kite and options.
+    from awevsm.aero import _trefftz_matrix, _vortex_system
+
+    ref = awevsm.State.create(0.0873, airspeed=1.0)
+    panels, _, _, aic, aic_ac = _vortex_system(KITE, ref, BODY)
+    n = KITE.spec.n_panels
+    assert system.matrices.shape == (7 * n, n)
+    # Built here outside jit, they differ from the jitted build by rounding (~1e-17).
+    pairs = list(zip(system.aic + system.aic_ac, aic + aic_ac, strict=True))
+    pairs.append((system.q_ff, _trefftz_matrix(KITE, panels, ref, BODY)))
+    for got, want in pairs:
+        want = np.asarray(want)
+        np.testing.assert_allclose(np.asarray(got), want, rtol=1e-12, atol=1e-13 * np.abs(want).max())
+
+
+def test_frozen_skips_newton_where_the_chord_converged(system):
+    # Attached flow near the reference state: the chord iteration lands on the root and
+    # Newton does not run; its status is the chord's (converged, far below tol).
+    st = awevsm.State.create(np.deg2rad(4.0), airspeed=23.0, rho=1.1)
+    r = solve_frozen(system, KITE, st, BODY)
+    assert bool(r.converged) and float(r.residual) <= BODY.tol * 1e-2
+    assert 1 <= int(r.iterations) < 40
+
+
 def test_frozen_past_stall_falls_back_to_newton():
     # Reference at 5°; at 22° the section slope is negative and the chord iteration
     # with the attached-flow Jacobian cannot converge: Newton finishes from its iterate.
