@@ -8,6 +8,8 @@ or a new batch under ``vmap`` reuses the compiled code.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import itertools
 from functools import partial
 
 import jax
@@ -41,6 +43,10 @@ __all__ = ["Result", "solve", "prepare_theta"]
 @dataclasses.dataclass(frozen=True)
 class Result:
     """Outcome of one solve. Coefficients are 0-d arrays; distributions are (N,).
+
+    :func:`solve` and :func:`awevsm.solve_frozen` called on concrete inputs return
+    read-only NumPy arrays, views of one host buffer (:func:`pack`); called inside
+    ``jit``, ``vmap``, ``grad`` or ``jacfwd``, traced jax arrays.
 
     Attributes:
         CL, CD, CY: lift, drag, side-force coefficients (stability/wind axes, CY body y).
@@ -90,6 +96,58 @@ class Result:
     def coefficients(self) -> dict:
         """The six coefficients as a dict of arrays."""
         return {k: getattr(self, k) for k in ("CL", "CD", "CY", "Cl", "Cm", "Cn")}
+
+
+_SCALARS = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "Cl_s", "Cn_s", "CDi_ff")
+
+
+def pack(result: Result) -> jax.Array:
+    """A :class:`Result` as one float64 vector of length 18 + 6N.
+
+    Layout: the nine coefficients in ``_SCALARS`` order, converged (1.0/0.0), residual,
+    iterations, ``force`` (3), ``moment`` (3), ``gamma``, ``alpha_eff``, ``cl`` (N
+    each), ``ac`` (N × 3, row-major). A compiled call pays for every output buffer
+    it returns, about 3 µs each for a 31-panel solve, which is 50 µs for a Result's 18
+    (docs/solver.md, Performance), so the eager entry points return this one buffer.
+    """
+    s = result.status
+    head = jnp.stack([
+        *(getattr(result, k) for k in _SCALARS),
+        s.converged.astype(jnp.float64), s.residual, s.iterations.astype(jnp.float64),
+    ])  # fmt: skip
+    parts = (head, result.force, result.moment, result.gamma, result.alpha_eff, result.cl, result.ac.ravel())
+    return jnp.concatenate(parts)
+
+
+def unpack(packed) -> Result:
+    """The :class:`Result` held in ``pack``'s vector.
+
+    A traced vector (inside ``jit``, ``vmap``, ``grad`` …) gives traced fields. A
+    concrete one gives read-only NumPy views of its buffer (zero-copy on the CPU): a
+    jax array per field would cost a dispatch per field.
+    """
+    if isinstance(packed, jax.core.Tracer):
+        n = (packed.shape[-1] - 18) // 6
+        f = [packed[..., i] for i in range(12)]
+        f[9], f[11] = f[9] != 0, f[11].astype(jnp.int32)
+        f += [packed[..., sl] for sl in _layout(n)]
+        f[-1] = f[-1].reshape(*packed.shape[:-1], n, 3)
+    else:
+        a = np.asarray(packed)
+        n = (a.shape[0] - 18) // 6
+        f = [a[i, ...] for i in range(12)]
+        f[9], f[11] = np.asarray(a[9] != 0), np.asarray(a[11], dtype=np.int32)
+        f[9].flags.writeable = f[11].flags.writeable = False  # as the views are
+        f += [a[sl] for sl in _layout(n)]
+        f[-1] = f[-1].reshape(n, 3)
+    return Result(*f[:9], *f[12:], status=Status(*f[9:12]))
+
+
+@functools.cache
+def _layout(n: int) -> tuple[slice, ...]:
+    """The slices of ``force``, ``moment``, ``gamma``, ``alpha_eff``, ``cl``, ``ac``."""
+    ends = (12, 15, 18, 18 + n, 18 + 2 * n, 18 + 3 * n, 18 + 6 * n)
+    return tuple(slice(a, b) for a, b in itertools.pairwise(ends))
 
 
 def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOptions, on_ac=False):
@@ -272,6 +330,11 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Res
     return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
 
 
+@partial(jax.jit, static_argnames=("options",))
+def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> jax.Array:
+    return pack(_solve(kite, state, options, gamma0))
+
+
 def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None) -> Result:
     """Section and total loads, coefficients and the far-field drag from a solved Γ.
 
@@ -375,5 +438,9 @@ def solve(kite: Kite, state: State, options: SolverOptions = SolverOptions(), ga
     linearised (thin-airfoil) solution.
 
     Non-convergence is reported in ``result.status``, never raised.
+
+    Called on concrete inputs, outside any transformation, the fields are read-only
+    NumPy arrays on the host (views of one buffer: see :func:`pack`); inside ``jit``,
+    ``vmap``, ``grad`` or ``jacfwd`` they are traced jax arrays.
     """
-    return _solve(kite, state, options, gamma0)
+    return unpack(_solve_packed(kite, state, options, gamma0))

@@ -26,7 +26,17 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 
-from .aero import Result, _loads, _point_theta, _static, _trefftz_matrix, _vortex_system, reference_inverse
+from .aero import (
+    Result,
+    _loads,
+    _point_theta,
+    _static,
+    _trefftz_matrix,
+    _vortex_system,
+    pack,
+    reference_inverse,
+    unpack,
+)
 from .errors import InputError
 from .geometry import Kite, Panels
 from .solver import BATCHED, SolverOptions, chord_solve_batch, solve_gamma
@@ -114,9 +124,14 @@ def solve_frozen(
 ) -> Result:
     """Solve ``kite`` at ``state`` on a vortex system from :func:`freeze` (same kite and
     options). Jitted; works under ``jax.vmap``, ``jax.grad`` and ``jax.jacfwd`` in the
-    state."""
+    state. Concrete results are NumPy arrays, as for :func:`awevsm.solve`."""
     _check(options)
-    return _solve_frozen(system, kite, state, options)
+    return unpack(_solve_frozen_packed(system, kite, state, options))
+
+
+@partial(jax.jit, static_argnames=("options",))
+def _solve_frozen_packed(system: FrozenSystem, kite: Kite, state: State, options: SolverOptions) -> jax.Array:
+    return pack(_solve_frozen(system, kite, state, options))
 
 
 @partial(jax.jit, static_argnames=("options",))

@@ -178,7 +178,7 @@ def _jacobian_from_grad(grad, aic):
     return np.eye(n) - (grad[:, 0:1] * aic[0] + grad[:, 1:2] * aic[1] + grad[:, 2:3] * aic[2])
 
 
-_STEPS = jnp.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
+_STEPS = np.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
 
 
 def gauss_lu_factor(A):
@@ -244,9 +244,17 @@ def _lu_solve(options: SolverOptions, lu, b):
 
 
 def _linear_solve(options: SolverOptions, J, b):
+    """x = J⁻¹ b for one right-hand side b (n,).
+
+    LAPACK factorises the augmented matrix [J | b]: P [J | b] = L [U | c] with
+    c = L⁻¹ P b, so x = U⁻¹ c is one triangular solve. ``jnp.linalg.solve`` also needs
+    the permutation P, which XLA:CPU builds from the pivots in a loop of n steps.
+    """
     if options.linear_solve == "gauss":
         return gauss_lu_solve(gauss_lu_factor(J), b)
-    return jnp.linalg.solve(J, b)
+    n = J.shape[-1]
+    lu = jax.lax.linalg.lu(jnp.concatenate([J, b[:, None]], axis=1))[0]
+    return jsl.solve_triangular(lu[:, :n], lu[:, n], lower=False)
 
 
 def _scale(theta):
@@ -270,26 +278,37 @@ def _newton(static: _Static, theta, gamma0):
         g, f, U, G, k, done = carry
         return jnp.logical_and(k < opts.max_iter, jnp.logical_not(done))
 
+    def damped(g, f, U, step, w, phi0):
+        # Five damped Newton steps, then the fallback Γ − ω F(Γ) as the sixth trial.
+        t = _STEPS[1:]
+        cand = g[None, :] + jnp.concatenate([t[:, None] * step[None, :], -opts.relax * f[None, :]])
+        Uc = U[None] + jnp.concatenate([t[:, None, None] * w[None, :, :, 0], -opts.relax * w[None, :, :, 1]])
+        tc, Gc = target(Uc)
+        fc = cand - tc
+        phi = jnp.sum(fc[:-1] * fc[:-1], axis=-1)
+        phi = jnp.where(jnp.isfinite(phi), phi, jnp.inf)
+        ok = phi <= (1.0 - 1e-4 * t) * phi0
+        pick = jnp.where(jnp.any(ok), jnp.argmax(ok), t.shape[0])
+        return cand[pick], fc[pick], Uc[pick], Gc[pick]
+
     def body(carry):
         g, f, U, G, k, _ = carry
         step = _linear_solve(opts, _jacobian_from_grad(G, aic), -f)
         w = jnp.transpose((aic_cat @ jnp.stack([step, f], axis=1)).reshape(3, n, 2), (1, 0, 2))  # (N, 3, 2)
-        # Six damped Newton steps, then the fallback Γ − ω F(Γ) as the seventh trial.
-        cand = g[None, :] + jnp.concatenate([_STEPS[:, None] * step[None, :], -opts.relax * f[None, :]])
-        Uc = U[None] + jnp.concatenate(
-            [_STEPS[:, None, None] * w[None, :, :, 0], -opts.relax * w[None, :, :, 1]]
-        )
-        tc, Gc = target(Uc)
-        fc = cand - tc
+        # The full Newton step first; the damped trials only where it fails the Armijo
+        # test, which in attached flow is rare.
+        g1, U1 = g + step, U + w[:, :, 0]
+        t1, G1, _ = _target(static, U1, theta)
+        f1 = g1 - t1
         phi0 = jnp.sum(f * f)
-        phi = jnp.sum(fc[:-1] * fc[:-1], axis=-1)
-        phi = jnp.where(jnp.isfinite(phi), phi, jnp.inf)
-        ok = phi <= (1.0 - 1e-4 * _STEPS) * phi0
-        pick = jnp.where(jnp.any(ok), jnp.argmax(ok), _STEPS.shape[0])
-        f_new = fc[pick]
+        phi1 = jnp.sum(f1 * f1)
+        full = jnp.logical_and(jnp.isfinite(phi1), phi1 <= (1.0 - 1e-4) * phi0)
+        g_new, f_new, U_new, G_new = jax.lax.cond(
+            full, lambda: (g1, f1, U1, G1), lambda: damped(g, f, U, step, w, phi0)
+        )
         res = jnp.max(jnp.abs(f_new)) / scale
         done = jnp.logical_or(res <= opts.tol, jnp.logical_not(jnp.all(jnp.isfinite(f_new))))
-        return cand[pick], f_new, Uc[pick], Gc[pick], k + 1, done
+        return g_new, f_new, U_new, G_new, k + 1, done
 
     U0 = theta["v_cp"] + (aic_cat @ gamma0).reshape(3, n).T
     t0, G0, _ = _target(static, U0, theta)

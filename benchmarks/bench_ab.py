@@ -8,7 +8,9 @@ alike. ``git archive REF awevsm`` is unpacked into a temporary directory as the 
 
 Timed per version, each call at a fresh α, medians after warm-up:
 
-* ``solve``: ``awevsm.solve`` at the default options, the whole Result returned;
+* ``solve``: ``awevsm.solve`` at the default options, waited for by reading Γ with
+  ``np.asarray`` (all fields come from one executable; ``jax.block_until_ready`` of a
+  Result walks its 18 leaves, 10 µs where they are NumPy arrays);
 * ``jacfwd``: ``jax.jit(jax.jacfwd(...))`` of the six coefficients in (α, β, p̂, q̂, r̂);
 * ``frozen``: ``awevsm.solve_frozen`` on a frozen system (wake along x), with a State
   built from NumPy values and CL, CD, CDi_ff read as floats (``bench_peers.py``'s call).
@@ -80,7 +82,9 @@ def calls(mod, n: int):
     jac = jax.jit(jax.jacfwd(coefs))
 
     def solve(d):
-        return jax.block_until_ready(mod.solve(kite, state(ALPHA + d)))
+        r = mod.solve(kite, state(ALPHA + d))
+        np.asarray(r.gamma)  # waits for the whole Result: its fields come from one executable
+        return r
 
     def jacfwd(d):
         return jax.block_until_ready(jac(jnp.array([ALPHA + d, 0.0, 0.0, 0.0, 0.0])))

@@ -100,12 +100,22 @@ def case_alpha(n: int) -> float:
     return np.deg2rad(REF_ALPHA_DEG if n == REF_PANELS else OTHER_ALPHA_DEG)
 
 
+def _wait(out):
+    """Block until ``out`` is computed. A Result's fields come from one executable, so
+    reading Γ waits for all of them; ``jax.block_until_ready`` would walk its 18
+    leaves (10 µs where they are NumPy arrays, as ``awevsm.solve`` returns them)."""
+    if isinstance(out, awevsm.Result):
+        np.asarray(out.gamma)
+    else:
+        jax.block_until_ready(out)
+
+
 def timed(fn, args_list) -> np.ndarray:
     """Wall time [s] of ``fn(*args)`` for each args tuple, blocking on the result."""
     out = np.empty(len(args_list))
     for i, args in enumerate(args_list):
         t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
+        _wait(fn(*args))
         out[i] = time.perf_counter() - t0
     return out
 

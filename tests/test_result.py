@@ -1,0 +1,68 @@
+"""How a Result reaches the caller: one packed buffer, unpacked to NumPy views when
+concrete and to traced arrays under a transformation (awevsm.aero.pack / unpack).
+
+Kept fast: a 10-panel wing with dihedral and a rate, so every field is non-trivial.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from conftest import wing
+
+import awevsm
+from awevsm import aero
+from awevsm.frozen import freeze, solve_frozen
+
+KITE = wing(panels=10, dihedral_deg=4.0)
+STATE = awevsm.State.create(0.09, 0.05, 21.0, 1.2, (0.01, -0.02, 0.03))
+BODY = awevsm.SolverOptions(wake="body")
+
+
+def test_concrete_result_is_numpy_views_equal_to_the_jax_result():
+    r = awevsm.solve(KITE, STATE)
+    ref = aero._solve(KITE, STATE, awevsm.SolverOptions())  # the Result of jax arrays
+    leaves, ref_leaves = jax.tree_util.tree_leaves(r), jax.tree_util.tree_leaves(ref)
+    assert len(leaves) == len(ref_leaves) == 18
+    for a, b in zip(leaves, ref_leaves, strict=True):
+        assert isinstance(a, np.ndarray) and not a.flags.writeable
+        assert a.shape == b.shape and a.dtype == b.dtype
+        np.testing.assert_array_equal(a, np.asarray(b))  # bitwise: slices of one buffer
+    assert r.status.converged.dtype == np.bool_ and r.status.iterations.dtype == np.int32
+    assert r.ac.shape == (10, 3) and r.gamma.shape == (10,)
+    assert bool(r.converged) and abs(float(r.CY)) > 1e-4 and abs(float(r.Cl)) > 1e-5
+
+
+def test_pack_round_trip_under_jit_and_vmap():
+    ref = aero._solve(KITE, STATE, awevsm.SolverOptions())
+    back = jax.jit(lambda s: aero.unpack(aero.pack(aero._solve(KITE, s, awevsm.SolverOptions()))))(STATE)
+    for a, b in zip(jax.tree_util.tree_leaves(back), jax.tree_util.tree_leaves(ref), strict=True):
+        assert isinstance(a, jax.Array) and a.dtype == b.dtype
+        # Another program (XLA fuses the slices into it): equal to rounding.
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-15)
+    alphas = jnp.array([0.02, 0.07, 0.12])
+    batch = jax.vmap(lambda a: awevsm.solve(KITE, awevsm.State(a, 0.05, 21.0, 1.2, STATE.rates)))(alphas)
+    assert batch.ac.shape == (3, 10, 3) and batch.status.iterations.shape == (3,)
+    for i, a in enumerate(np.asarray(alphas)):
+        one = awevsm.solve(KITE, awevsm.State(jnp.asarray(a), 0.05, 21.0, 1.2, STATE.rates))
+        np.testing.assert_allclose(np.asarray(batch.gamma[i]), one.gamma, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(np.asarray(batch.ac[i]), one.ac, rtol=0, atol=1e-15)
+        assert int(batch.iterations[i]) == int(one.iterations)
+
+
+def test_gradient_through_the_packed_result_matches_finite_differences():
+    def cl(alpha):
+        return awevsm.solve(KITE, awevsm.State(alpha, 0.05, 21.0, 1.2, STATE.rates)).CL
+
+    g = jax.grad(cl)(jnp.asarray(0.09))
+    h = 1e-6
+    fd = (float(cl(jnp.asarray(0.09 + h))) - float(cl(jnp.asarray(0.09 - h)))) / (2 * h)
+    assert abs(float(g) / fd - 1.0) < 1e-6
+
+
+def test_frozen_result_is_numpy_and_equals_solve():
+    system = freeze(KITE, BODY)
+    r = solve_frozen(system, KITE, STATE, BODY)
+    ref = awevsm.solve(KITE, STATE, BODY)
+    assert isinstance(r.CL, np.ndarray) and isinstance(r.gamma, np.ndarray)
+    np.testing.assert_allclose(r.gamma, ref.gamma, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(r.CL, ref.CL, rtol=1e-11)
