@@ -93,12 +93,23 @@ class Result:
     def iterations(self):
         return self.status.iterations
 
+    def __getattr__(self, name):
+        # Called only for attributes not set: the fields of a Result from ``unpack``,
+        # which holds a packed host buffer and makes each field when first read.
+        buffer = self.__dict__.get("_buffer")
+        if buffer is None or name not in _FIELDS:
+            raise AttributeError(f"'Result' object has no attribute {name!r}")
+        value = _host_field(buffer, name)
+        object.__setattr__(self, name, value)
+        return value
+
     def coefficients(self) -> dict:
         """The six coefficients as a dict of arrays."""
         return {k: getattr(self, k) for k in ("CL", "CD", "CY", "Cl", "Cm", "Cn")}
 
 
 _SCALARS = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "Cl_s", "Cn_s", "CDi_ff")
+_FIELDS = frozenset(f.name for f in dataclasses.fields(Result))
 
 
 def pack(result: Result) -> jax.Array:
@@ -123,8 +134,10 @@ def unpack(packed) -> Result:
     """The :class:`Result` held in ``pack``'s vector.
 
     A traced vector (inside ``jit``, ``vmap``, ``grad`` …) gives traced fields. A
-    concrete one gives read-only NumPy views of its buffer (zero-copy on the CPU): a
-    jax array per field would cost a dispatch per field.
+    concrete one gives a Result whose fields are read-only NumPy views of its buffer
+    (zero-copy on the CPU), each made when first read (``Result.__getattr__``): a jax
+    array per field would cost a dispatch per field, and even the views cost 15–25 µs
+    for all 18 right after a solve, more than reading the few a caller needs.
     """
     if isinstance(packed, jax.core.Tracer):
         n = (packed.shape[-1] - 18) // 6
@@ -132,15 +145,29 @@ def unpack(packed) -> Result:
         f[9], f[11] = f[9] != 0, f[11].astype(jnp.int32)
         f += [packed[..., sl] for sl in _layout(n)]
         f[-1] = f[-1].reshape(*packed.shape[:-1], n, 3)
-    else:
-        a = np.asarray(packed)
-        n = (a.shape[0] - 18) // 6
-        f = [a[i, ...] for i in range(12)]
-        f[9], f[11] = np.asarray(a[9] != 0), np.asarray(a[11], dtype=np.int32)
-        f[9].flags.writeable = f[11].flags.writeable = False  # as the views are
-        f += [a[sl] for sl in _layout(n)]
-        f[-1] = f[-1].reshape(n, 3)
-    return Result(*f[:9], *f[12:], status=Status(*f[9:12]))
+        return Result(*f[:9], *f[12:], status=Status(*f[9:12]))
+    r = object.__new__(Result)
+    object.__setattr__(r, "_buffer", np.asarray(packed))
+    return r
+
+
+def _host_field(a: np.ndarray, name: str):
+    """Field ``name`` of the Result packed in the host array ``a``."""
+    i = _SCALAR_INDEX.get(name)
+    if i is not None:
+        return a[i, ...]
+    if name == "status":
+        converged, iterations = np.asarray(a[9] != 0), np.asarray(a[11], dtype=np.int32)
+        converged.flags.writeable = iterations.flags.writeable = False  # as the views are
+        return Status(converged, a[10, ...], iterations)
+    n = (a.shape[0] - 18) // 6
+    k = _ARRAY_FIELDS.index(name)
+    v = a[_layout(n)[k]]
+    return v.reshape(n, 3) if name == "ac" else v
+
+
+_SCALAR_INDEX = {k: i for i, k in enumerate(_SCALARS)}
+_ARRAY_FIELDS = ("force", "moment", "gamma", "alpha_eff", "cl", "ac")
 
 
 @functools.cache
@@ -296,7 +323,7 @@ def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None
     if options.model == "VSM":
         # The 2-D polar already holds the bound vortex's own 2-D downwash at 3/4 c.
         self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
-        eye = jnp.eye(panels.n)
+        eye = np.eye(panels.n)  # a compile-time constant (jnp.eye is a kernel)
         aic = tuple(a + eye * self_2d[:, k][:, None] for k, a in enumerate(aic))
     return panels, ref, cp, aic, aic_ac
 

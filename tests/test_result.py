@@ -4,6 +4,9 @@ concrete and to traced arrays under a transformation (awevsm.aero.pack / unpack)
 Kept fast: a 10-panel wing with dihedral and a rate, so every field is non-trivial.
 """
 
+import dataclasses
+import pickle
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -30,6 +33,23 @@ def test_concrete_result_is_numpy_views_equal_to_the_jax_result():
     assert r.status.converged.dtype == np.bool_ and r.status.iterations.dtype == np.int32
     assert r.ac.shape == (10, 3) and r.gamma.shape == (10,)
     assert bool(r.converged) and abs(float(r.CY)) > 1e-4 and abs(float(r.Cl)) > 1e-5
+
+
+def test_lazy_fields_behave_like_a_plain_result():
+    r = awevsm.solve(KITE, STATE)
+    gamma = r.gamma
+    assert r.gamma is gamma  # made once, then an ordinary attribute
+    assert "CL=" in repr(r) and "converged=" in repr(r)
+    back = pickle.loads(pickle.dumps(awevsm.solve(KITE, STATE)))
+    np.testing.assert_array_equal(back.ac, r.ac)
+    assert int(back.iterations) == int(r.iterations)
+    moved = dataclasses.replace(r, CL=np.asarray(2.0))
+    assert float(moved.CL) == 2.0 and moved.CD == r.CD
+    doubled = jax.tree_util.tree_map(lambda x: 2 * x, awevsm.solve(KITE, STATE))
+    np.testing.assert_array_equal(doubled.gamma, 2 * r.gamma)
+    with np.testing.assert_raises(AttributeError):
+        r.lift  # noqa: B018
+    assert not hasattr(r, "__array__")
 
 
 def test_pack_round_trip_under_jit_and_vmap():
