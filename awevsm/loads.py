@@ -42,21 +42,36 @@ def panel_forces(panels, gamma, u_ac, u_cp, cd, cm, rho):
     return f_inv + f_visc, m_sec
 
 
+#: The order of :func:`coefficients`' vector.
+COEFFICIENTS = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "Cl_s", "Cn_s")
+
+
 def coefficients(force, moment, alpha, beta, q_inf, ref):
-    """Coefficients from the total force and moment (geometry axes, about ref point)."""
+    """Coefficients from the total force and moment (geometry axes, about ref point).
+
+    With e_D = (cos α cos β, −sin β, sin α cos β) and e_L = (−sin α, 0, cos α):
+    CD = F·e_D / qS, CL = F·e_L / qS, CY = F_y / qS, Cl = −M_x / qSb, Cm = M_y / qSc,
+    Cn = −M_z / qSb; in stability axes Cl_s = Cl cos α + Cn sin α and
+    Cn_s = Cn cos α − Cl sin α. Returns a dict of 0-d arrays, the entries of one
+    (8,) vector in ``COEFFICIENTS`` order: one (8, 6) × (6,) map of (F, M) is one XLA
+    kernel, where eight scalar expressions were eight.
+    """
     S, b, c = ref["area"], ref["span"], ref["chord"]
     ca, sa = jnp.cos(alpha), jnp.sin(alpha)
     cb, sb = jnp.cos(beta), jnp.sin(beta)
-    e_drag = jnp.stack([ca * cb, -sb, sa * cb])
-    e_lift = jnp.stack([-sa, 0.0 * sa, ca])
-    qS = q_inf * S
-    CD = dot3(force, e_drag) / qS
-    CL = dot3(force, e_lift) / qS
-    CY = force[1] / qS
-    Cl = -moment[0] / (qS * b)
-    Cm = moment[1] / (qS * c)
-    Cn = -moment[2] / (qS * b)
-    return dict(
-        CL=CL, CD=CD, CY=CY, Cl=Cl, Cm=Cm, Cn=Cn,
-        Cl_s=Cl * ca + Cn * sa, Cn_s=Cn * ca - Cl * sa,
-    )  # fmt: skip
+    z = jnp.zeros_like(ca)
+    one = jnp.ones_like(ca)
+    row = lambda *e: jnp.stack(e)  # noqa: E731
+    mb = -one / b  # Cl per M_x and Cn per M_z
+    a = jnp.stack([
+        row(-sa, z, ca, z, z, z),
+        row(ca * cb, -sb, sa * cb, z, z, z),
+        row(z, one, z, z, z, z),
+        row(z, z, z, mb, z, z),
+        row(z, z, z, z, one / c, z),
+        row(z, z, z, z, z, mb),
+        row(z, z, z, mb * ca, z, mb * sa),
+        row(z, z, z, -mb * sa, z, mb * ca),
+    ])  # fmt: skip
+    v = jnp.sum(a * jnp.concatenate([force, moment])[None, :], axis=1) / (q_inf * S)
+    return {k: v[i] for i, k in enumerate(COEFFICIENTS)}

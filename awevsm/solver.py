@@ -310,7 +310,10 @@ def _newton(static: _Static, theta, gamma0):
         done = jnp.logical_or(res <= opts.tol, jnp.logical_not(jnp.all(jnp.isfinite(f_new))))
         return g_new, f_new, U_new, G_new, k + 1, done
 
-    U0 = theta["v_cp"] + (aic_cat @ gamma0).reshape(3, n).T
+    if gamma0 is None:  # a cold start, Γ = 0: U = V (XLA would compute AIC·0)
+        gamma0, U0 = jnp.zeros(n), theta["v_cp"]
+    else:
+        U0 = theta["v_cp"] + (aic_cat @ gamma0).reshape(3, n).T
     t0, G0, _ = _target(static, U0, theta)
     f0 = gamma0 - t0
     done0 = jnp.max(jnp.abs(f0)) / scale <= opts.tol
@@ -434,13 +437,11 @@ def solve_gamma(static: _Static, theta: dict, gamma0=None, known: Status | None 
     ``delta_cl`` (N,), ``polars`` and optionally ``delta`` (N,), the flap deflection
     [rad] fed to the δ-polars.
     """
-    if gamma0 is None:
-        gamma0 = jnp.zeros(theta["chord"].shape[0])
     k = None
     if known is not None:
         k = jax.lax.stop_gradient(
             jnp.stack([jnp.asarray(known.converged, float), jnp.asarray(known.residual, float)])
         )
-    gamma, aux = _root(static, theta, jax.lax.stop_gradient(gamma0), k)
+    gamma, aux = _root(static, theta, None if gamma0 is None else jax.lax.stop_gradient(gamma0), k)
     aux = jax.lax.stop_gradient(aux)
     return gamma, Status(aux[0] > 0.5, aux[1], aux[2].astype(jnp.int32))
