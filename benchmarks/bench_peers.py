@@ -103,10 +103,9 @@ def state(alpha_deg: float, beta=0.0) -> awevsm.State:
 
 
 def _read(r):
-    """CL, CD, CDi_ff as Python floats, as AVL's harness returns them. ``np.asarray`` on a
-    CPU jax array is a view (about 2 µs); ``float(x)`` costs about 10 µs and
-    ``jax.device_get`` about 20 µs per array here (docs/solver.md, Performance), which
-    would be most of what is compared with AVL."""
+    """CL, CD, CDi_ff as Python floats, as AVL's harness returns them. The fields of a
+    concrete Result are NumPy views of its one buffer, each made when first read
+    (``awevsm.aero.unpack``); the time includes making these three."""
     return tuple(float(np.asarray(x)) for x in (r.CL, r.CD, r.CDi_ff))
 
 

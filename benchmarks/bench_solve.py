@@ -416,13 +416,15 @@ READS = (
 
 def read_costs(n: int, reps: int) -> list[tuple[str, float]]:
     """Median time [µs] of each way of reading a Result (``READS``), each timed on a
-    fresh, already computed Result (a jax array caches its NumPy value once read)."""
+    fresh, already computed Result whose fields have not been read (``awevsm.solve``
+    makes a field, a NumPy view of the result's one buffer, when it is first read)."""
     kite = make_kite(n)
     alphas = case_alpha(n) + D_ALPHA * np.arange(1, reps + 1)
     t = np.empty((len(READS), reps))
     for i, a in enumerate(alphas):
         for j, (_, read) in enumerate(READS):
-            r = jax.block_until_ready(solve_fn(kite, make_state(a)))
+            r = solve_fn(kite, make_state(a))
+            np.asarray(r.status.residual)  # computed (the result of one executable)
             t0 = time.perf_counter()
             read(r)
             t[j, i] = time.perf_counter() - t0
@@ -662,8 +664,8 @@ def main(argv=None) -> int:
             "",
             "### Reading a result (31 panels)",
             "",
-            "A jax array on the CPU converts to NumPy without a copy, but the ways of asking for it "
-            "differ in cost; the cheapest is `np.asarray`. Median over fresh results:",
+            "`awevsm.solve` returns one buffer; each field is a NumPy view of it, made when first "
+            "read. Median over fresh results (nothing read yet):",
             "",
             "| read | µs |",
             "|---|---:|",
