@@ -197,18 +197,17 @@ def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOption
 
 def _induction(kite: Kite, panels: Panels, state: State, options: SolverOptions, cp, with_ac: bool):
     """The induction matrices at the control points and (``with_ac``) at the
-    aerodynamic centres; VSM builds both in one kernel call over the 2N points, whose
-    (2N, N) components are the third value (else None)."""
+    aerodynamic centres; VSM builds both in one kernel call over the 2N points."""
     if options.model == "LLT":
         aic = _aic(cp, kite, panels, state, options, on_ac=True)
-        return aic, aic, None
+        return aic, aic
     if not with_ac:
-        return _aic(cp, kite, panels, state, options), None, None
+        return _aic(cp, kite, panels, state, options), None
     n = panels.n
     own = np.zeros((2 * n, n), dtype=bool)
     own[n:] = np.eye(n, dtype=bool)
     both = _aic(jnp.concatenate([cp, panels.ac]), kite, panels, state, options, on_ac=own)
-    return tuple(a[:n] for a in both), tuple(a[n:] for a in both), both
+    return tuple(a[:n] for a in both), tuple(a[n:] for a in both)
 
 
 def _wake_dir(state: State, options: SolverOptions):
@@ -315,23 +314,19 @@ def _prepare(kite: Kite, state: State, options: SolverOptions, panels=None, with
     return panels, ref, _point_theta(kite, state, panels, ref, cp, aic), aic_ac
 
 
-def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True, both=False):
-    """Geometry and induction matrices; ``state`` enters only through the wake direction.
-
-    ``both``: also return :func:`_induction`'s (2N, N) components (VSM), without the
-    self-term that ``aic`` holds (see :func:`_loads`).
-    """
+def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True):
+    """Geometry and induction matrices; ``state`` enters only through the wake direction."""
     panels = build_panels(kite) if panels is None else panels
     ref = reference_values(kite, panels)
     cp = panels.control_points(options.model)
-    aic, aic_ac, aic_both = _induction(kite, panels, state, options, cp, with_ac)
+    aic, aic_ac = _induction(kite, panels, state, options, cp, with_ac)
     if options.model == "VSM":
         # The 2-D polar already holds the bound vortex's own 2-D downwash at 3/4 c.
         self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
-        eye = np.eye(panels.n)  # a compile-time constant (jnp.eye is a kernel)
+        # jnp.eye, not a NumPy constant: XLA fuses the iota into the sums (and their
+        # jacfwd tangents); an (N, N) literal measured 14 % slower jacfwd at 200 panels.
+        eye = jnp.eye(panels.n)
         aic = tuple(a + eye * self_2d[:, k][:, None] for k, a in enumerate(aic))
-    if both:
-        return panels, ref, cp, aic, aic_ac, aic_both
     return panels, ref, cp, aic, aic_ac
 
 
@@ -358,11 +353,10 @@ def _point_data(kite: Kite, state: State, panels: Panels, ref, cp):
 
 @partial(jax.jit, static_argnames=("options",))
 def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Result:
-    panels, ref, cp, aic, aic_ac, both = _vortex_system(kite, state, options, both=True)
-    theta = _point_theta(kite, state, panels, ref, cp, aic)
+    panels, ref, theta, aic_ac = _prepare(kite, state, options)
     static = _static(kite, options)
     gamma, status = solve_gamma(static, theta, gamma0)
-    return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, both=both)
+    return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
 
 
 @partial(jax.jit, static_argnames=("options",))
@@ -370,25 +364,14 @@ def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None)
     return pack(_solve(kite, state, options, gamma0))
 
 
-def _loads(
-    kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None, both=None
-) -> Result:
+def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None) -> Result:
     """Section and total loads, coefficients and the far-field drag from a solved Γ.
 
     ``stacked`` (7N, N): the induction matrices at the control points and at the
     aerodynamic centres and the Trefftz drag matrix in one block
-    (``frozen.FrozenSystem.matrices``), for one product instead of seven. ``both``:
-    the (2N, N) components of :func:`_induction` (VSM), for three products instead of
-    six: the (N, N) row blocks that ``theta["aic"]`` and ``aic_ac`` are would each be
-    copied out for their products. The control points' self-term (the 2-D downwash
-    z / πc on the diagonal, :func:`_vortex_system`) is added to their rows.
+    (``frozen.FrozenSystem.matrices``), for one product instead of seven.
     """
-    if both is not None:
-        n = gamma.shape[0]
-        w = induced(both, gamma)
-        self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
-        w_cp, w_ac, q_gamma = w[:n] + self_2d * gamma[:, None], w[n:], None
-    elif stacked is None:
+    if stacked is None:
         w_cp, w_ac, q_gamma = induced(theta["aic"], gamma), induced(aic_ac, gamma), None
     else:
         n = gamma.shape[0]

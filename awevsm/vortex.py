@@ -240,9 +240,7 @@ def trefftz_drag(
     shed = np.zeros((k.shape[1], left.size))  # g = L Γ: a static ±1 matrix
     shed[left, np.arange(left.size)] -= 1.0
     shed[left + 1, np.arange(left.size)] += 1.0
-    # One reduction over (panel, edge) with K's expression fused in: K is never stored.
-    g = shed @ gamma
-    return -0.5 * jnp.sum(gamma[:, None] * k * g[None, :])
+    return -0.5 * jnp.sum(gamma * (k @ (jnp.asarray(shed) @ gamma)))
 
 
 def trefftz_matrix(
