@@ -486,7 +486,7 @@ def _cmd_solve(args) -> int:
     state = awevsm.State.create(
         math.radians(alpha_deg), math.radians(beta_deg), args.airspeed, args.rho, rates
     )
-    r = jax.device_get(awevsm.solve(kite, state, options))
+    r = awevsm.solve(kite, state, options)  # concrete: NumPy fields already
     p = _point(alpha_deg, beta_deg, args.airspeed, r)
     if args.json:
         doc = {
