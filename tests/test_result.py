@@ -52,26 +52,25 @@ def test_lazy_fields_behave_like_a_plain_result():
     assert not hasattr(r, "__array__")
 
 
-def test_pack_round_trip_under_jit_and_vmap():
-    ref = aero._solve(KITE, STATE, awevsm.SolverOptions())
-    back = jax.jit(lambda s: aero.unpack(aero.pack(aero._solve(KITE, s, awevsm.SolverOptions()))))(STATE)
-    for a, b in zip(jax.tree_util.tree_leaves(back), jax.tree_util.tree_leaves(ref), strict=True):
-        assert isinstance(a, jax.Array) and a.dtype == b.dtype
-        # Another program (XLA fuses the slices into it): equal to rounding.
-        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-15)
+def test_traced_result_under_vmap_equals_concrete_solves():
+    # Under vmap the packed vector is traced and the fields are sliced in the trace.
     alphas = jnp.array([0.02, 0.07, 0.12])
-    batch = jax.vmap(lambda a: awevsm.solve(KITE, awevsm.State(a, 0.05, 21.0, 1.2, STATE.rates)))(alphas)
-    assert batch.ac.shape == (3, 10, 3) and batch.status.iterations.shape == (3,)
+    batch = jax.vmap(lambda a: awevsm.solve(KITE, dataclasses.replace(STATE, alpha=a)))(alphas)
+    assert isinstance(batch.gamma, jax.Array) and batch.ac.shape == (3, 10, 3)
+    assert batch.status.converged.dtype == np.bool_ and batch.status.iterations.dtype == np.int32
     for i, a in enumerate(np.asarray(alphas)):
-        one = awevsm.solve(KITE, awevsm.State(jnp.asarray(a), 0.05, 21.0, 1.2, STATE.rates))
-        np.testing.assert_allclose(np.asarray(batch.gamma[i]), one.gamma, rtol=1e-12, atol=1e-14)
+        one = awevsm.solve(KITE, dataclasses.replace(STATE, alpha=jnp.asarray(a)))
+        for name in ("CL", "CD", "Cl", "Cn", "gamma", "alpha_eff", "cl", "force", "moment"):
+            np.testing.assert_allclose(
+                np.asarray(getattr(batch, name)[i]), getattr(one, name), rtol=1e-12, atol=1e-14
+            )
         np.testing.assert_allclose(np.asarray(batch.ac[i]), one.ac, rtol=0, atol=1e-15)
-        assert int(batch.iterations[i]) == int(one.iterations)
+        assert int(batch.iterations[i]) == int(one.iterations) and bool(batch.converged[i])
 
 
 def test_gradient_through_the_packed_result_matches_finite_differences():
     def cl(alpha):
-        return awevsm.solve(KITE, awevsm.State(alpha, 0.05, 21.0, 1.2, STATE.rates)).CL
+        return awevsm.solve(KITE, dataclasses.replace(STATE, alpha=alpha)).CL
 
     g = jax.grad(cl)(jnp.asarray(0.09))
     h = 1e-6
