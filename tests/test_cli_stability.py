@@ -45,6 +45,7 @@ def test_neutral_point_is_where_cma_vanishes():
     assert abs(cma_np) < 0.01 * abs(d.as_dict()["Cma"])
 
 
+@pytest.mark.slow  # ~11 s: its own downwash programs; the API is tested in test_downwash.py
 def test_downwash_command(capsys, tmp_path):
     png = tmp_path / "dw.png"
     rc, out, _ = run(

@@ -7,6 +7,7 @@ import sys
 
 import matplotlib
 import numpy as np
+import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 import awevsm
@@ -41,6 +42,7 @@ def test_polar_figure(tmp_path):
     _png(fig, tmp_path, "polar.png")
 
 
+@pytest.mark.slow  # a lumped-tether trim compiled for this test alone (~25 s)
 def test_trim_figure_draws_the_trim_forces_and_tether(tmp_path):
     from awevsm import trim as T
 

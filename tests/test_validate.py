@@ -1,10 +1,13 @@
 """`awevsm validate` (reduced): every case passes and the report and figures are written."""
 
+import pytest
+
 import awevsm
 from awevsm import validate
 from awevsm.cli import main
 
 
+@pytest.mark.slow  # ~13 s; CI also runs the full `awevsm validate` before the tests
 def test_validate_quick(tmp_path, capsys):
     cases = [c for c in validate.CASES if c != "trim" or hasattr(awevsm, "trim")]
     argv = ["validate", "--out", str(tmp_path), "--quick"] + [a for c in cases for a in ("--case", c)]
