@@ -439,6 +439,8 @@ def solve_gamma(static: _Static, theta: dict, gamma0=None, known: Status | None 
     """
     k = None
     if known is not None:
+        if gamma0 is None:
+            raise ValueError("solve_gamma: `known` describes gamma0, so gamma0 must be given")
         k = jax.lax.stop_gradient(
             jnp.stack([jnp.asarray(known.converged, float), jnp.asarray(known.residual, float)])
         )

@@ -8,9 +8,11 @@ alike. ``git archive REF awevsm`` is unpacked into a temporary directory as the 
 
 Timed per version, each call at a fresh α, medians after warm-up:
 
-* ``solve``: ``awevsm.solve`` at the default options, waited for by reading Γ with
-  ``np.asarray`` (all fields come from one executable; ``jax.block_until_ready`` of a
-  Result walks its 18 leaves, 10 µs where they are NumPy arrays);
+* ``solve``: ``awevsm.solve`` at the default options, then Γ read with ``np.asarray``.
+  That waits for a ref whose fields are jax arrays (all come from one executable); a
+  concrete Result of the working tree is computed on return, and this is the cost of
+  reading one field. ``jax.block_until_ready`` would make all 18 of its lazy fields
+  (about 60 µs);
 * ``jacfwd``: ``jax.jit(jax.jacfwd(...))`` of the six coefficients in (α, β, p̂, q̂, r̂);
 * ``frozen``: ``awevsm.solve_frozen`` on a frozen system (wake along x), with a State
   built from NumPy values and CL, CD, CDi_ff read as floats (``bench_peers.py``'s call).
@@ -83,7 +85,7 @@ def calls(mod, n: int):
 
     def solve(d):
         r = mod.solve(kite, state(ALPHA + d))
-        np.asarray(r.gamma)  # waits for the whole Result: its fields come from one executable
+        np.asarray(r.gamma)  # a ref's jax arrays: waits for the executable; here: one field
         return r
 
     def jacfwd(d):

@@ -101,9 +101,10 @@ def case_alpha(n: int) -> float:
 
 
 def _wait(out):
-    """Block until ``out`` is computed. A Result's fields come from one executable, so
-    reading Γ waits for all of them; ``jax.block_until_ready`` would walk its 18
-    leaves (10 µs where they are NumPy arrays, as ``awevsm.solve`` returns them)."""
+    """Block until ``out`` is computed. A concrete Result is computed when
+    ``awevsm.solve`` returns; reading Γ is the cost of using one field.
+    ``jax.block_until_ready`` would make all 18 of its lazy fields (about 60 µs, the
+    "Reading a result" table)."""
     if isinstance(out, awevsm.Result):
         np.asarray(out.gamma)
     else:
@@ -423,8 +424,7 @@ def read_costs(n: int, reps: int) -> list[tuple[str, float]]:
     t = np.empty((len(READS), reps))
     for i, a in enumerate(alphas):
         for j, (_, read) in enumerate(READS):
-            r = solve_fn(kite, make_state(a))
-            np.asarray(r.status.residual)  # computed (the result of one executable)
+            r = solve_fn(kite, make_state(a))  # computed on return (unpack reads the buffer)
             t0 = time.perf_counter()
             read(r)
             t[j, i] = time.perf_counter() - t0
