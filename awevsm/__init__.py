@@ -14,6 +14,7 @@ import jax as _jax
 _jax.config.update("jax_enable_x64", True)
 
 from .aero import Result, solve  # noqa: E402
+from .compilation_cache import enable_compilation_cache  # noqa: E402
 from .continuation import Sweep, sweep_alpha  # noqa: E402
 from .errors import InputError  # noqa: E402
 from .frozen import FrozenSystem, freeze, solve_frozen  # noqa: E402
@@ -40,6 +41,7 @@ __all__ = [
     "apply_overrides",
     "build_panels",
     "builtin_kites",
+    "enable_compilation_cache",
     "load_kite",
     "parse_kite",
     "reference_values",

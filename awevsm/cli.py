@@ -122,7 +122,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "  awevsm sweep rectangular-ar10 --alpha 0:10:2 --csv > polar.csv\n"
         "  awevsm sweep my_kite.toml --alpha=-4:12:1 --set wing.dihedral_deg=5 --plot polar.png\n"
         f"Built-in kites: {', '.join(awevsm.builtin_kites())}.\n"
-        "Exit status: 0 ok, 2 bad input, 3 some point did not converge.",
+        "Exit status: 0 ok, 2 bad input, 3 some point did not converge.\n"
+        "Compiled solves are cached in ~/.cache/awevsm/jax (AWEVSM_CACHE_DIR=DIR moves it, "
+        "AWEVSM_CACHE_DIR=off turns it off).",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"awevsm {awevsm.__version__}")
@@ -623,6 +625,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INPUT
     except SystemExit as exc:  # --help, --version
         return exc.code if isinstance(exc.code, int) else 0
+    # Each command is a new process that would compile its solves again (about 2 s
+    # each); the persistent cache loads them instead. AWEVSM_CACHE_DIR=off turns it off.
+    awevsm.enable_compilation_cache()
     try:
         if args.command == "solve":
             return _cmd_solve(args)

@@ -3,6 +3,9 @@
 import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# The CLI turns on JAX's persistent compilation cache; tests that call it (in process or
+# as subprocesses) must not write to the user's ~/.cache, nor depend on what is there.
+os.environ["AWEVSM_CACHE_DIR"] = "off"
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

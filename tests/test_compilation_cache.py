@@ -1,0 +1,79 @@
+"""The persistent compilation cache the CLI turns on (awevsm.compilation_cache)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import jax
+import pytest
+
+from awevsm.compilation_cache import default_cache_dir, enable_compilation_cache
+
+
+@pytest.fixture
+def no_jax_cache_dir():
+    if jax.config.jax_compilation_cache_dir:
+        pytest.skip("JAX's compilation cache directory is set in this environment")
+
+
+def test_default_dir_follows_xdg_and_home():
+    assert default_cache_dir({"XDG_CACHE_HOME": "/var/cache/u"}) == Path("/var/cache/u/awevsm/jax")
+    assert default_cache_dir({}) == Path("~").expanduser() / ".cache" / "awevsm" / "jax"
+
+
+@pytest.mark.parametrize("value", ["", "0", "off", "OFF", "no", "false", "none", " off "])
+def test_awevsm_cache_dir_turns_it_off(value):
+    assert default_cache_dir({"AWEVSM_CACHE_DIR": value, "XDG_CACHE_HOME": "/x"}) is None
+
+
+def test_awevsm_cache_dir_moves_it():
+    assert default_cache_dir({"AWEVSM_CACHE_DIR": "/tmp/c", "XDG_CACHE_HOME": "/x"}) == Path("/tmp/c")
+
+
+def test_off_changes_nothing(monkeypatch, no_jax_cache_dir):
+    monkeypatch.setenv("AWEVSM_CACHE_DIR", "off")
+    assert enable_compilation_cache() is None
+    assert jax.config.jax_compilation_cache_dir is None
+
+
+def test_jax_setting_is_kept(tmp_path, no_jax_cache_dir):
+    mine = tmp_path / "mine"
+    jax.config.update("jax_compilation_cache_dir", str(mine))
+    try:
+        assert enable_compilation_cache(tmp_path / "other") == mine
+        assert jax.config.jax_compilation_cache_dir == str(mine)
+        assert not (tmp_path / "other").exists()
+    finally:
+        jax.config.update("jax_compilation_cache_dir", None)
+
+
+def test_unwritable_directory_gives_none(tmp_path, no_jax_cache_dir):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    assert enable_compilation_cache(blocker / "jax") is None
+    assert jax.config.jax_compilation_cache_dir is None
+
+
+@pytest.mark.slow
+def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
+    """Two `awevsm solve` processes: the first stores the compiled solve, the second
+    finds it (stores nothing new) and prints the same numbers, bit for bit."""
+    cache = tmp_path / "cache"
+    env = {**os.environ, "AWEVSM_CACHE_DIR": str(cache)}
+    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    cmd = [sys.executable, "-m", "awevsm.cli", "solve", "rectangular-ar10", "--alpha", "5", "--json"]
+
+    def run():
+        res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, res.stderr
+        return json.loads(res.stdout)["points"][0]
+
+    first = run()
+    entries = sorted(p.name for p in cache.iterdir())
+    assert any(name.startswith("jit__solve_packed-") for name in entries), entries
+    second = run()
+    assert sorted(p.name for p in cache.iterdir()) == entries
+    assert second == first
+    assert first["converged"] is True
