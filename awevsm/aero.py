@@ -7,6 +7,7 @@ or a new batch under ``vmap`` reuses the compiled code.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import functools
 import itertools
@@ -36,7 +37,7 @@ from .loads import coefficients, panel_forces
 from .solver import BATCHED, SolverOptions, Status, _Static, chord_solve_batch, induced, jacobian, solve_gamma
 from .state import State
 
-__all__ = ["Result", "solve", "prepare_theta"]
+__all__ = ["Result", "solve", "prepare_theta", "known_geometry"]
 
 
 @jax.tree_util.register_dataclass
@@ -177,6 +178,19 @@ def _layout(n: int) -> tuple[slice, ...]:
     return tuple(slice(a, b) for a, b in itertools.pairwise(ends))
 
 
+def _aic_fixed(points, kite: Kite, panels: Panels, options: SolverOptions, on_ac=False):
+    """The wake-direction-independent parts of :func:`_aic` (``vortex.induction_fixed``)."""
+    spec = kite.spec
+    surf = panel_surface(spec)
+    m = points.shape[0]
+    point_surface = surf if m == surf.shape[0] else np.concatenate([surf] * (m // surf.shape[0]))
+    return vortex.induction_fixed(
+        points, panels, options.core, options.filaments, edge_left(spec),
+        point_surface=point_surface, panel_surface=surf,
+        edge_surface=edge_surface(spec), core_cross=options.core_cross, skip_own_bound=on_ac,
+    )  # fmt: skip
+
+
 def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOptions, on_ac=False):
     """Induction matrix ``(AIC_x, AIC_y, AIC_z)``, each (M, N), at one point per row.
 
@@ -186,28 +200,65 @@ def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOption
     """
     spec = kite.spec
     surf = panel_surface(spec)
-    m = points.shape[0]
-    point_surface = surf if m == surf.shape[0] else np.concatenate([surf] * (m // surf.shape[0]))
     return vortex.induction_components(
         points, panels, _wake_dir(state, options), options.core, options.filaments, edge_left(spec),
-        point_surface=point_surface, panel_surface=surf,
+        point_surface=_point_surface(surf, points.shape[0]), panel_surface=surf,
         edge_surface=edge_surface(spec), core_cross=options.core_cross, skip_own_bound=on_ac,
     )  # fmt: skip
 
 
-def _induction(kite: Kite, panels: Panels, state: State, options: SolverOptions, cp, with_ac: bool):
-    """The induction matrices at the control points and (``with_ac``) at the
-    aerodynamic centres; VSM builds both in one kernel call over the 2N points."""
+def _aic_fixed(points, kite: Kite, panels: Panels, options: SolverOptions, on_ac=False):
+    """The wake-direction-independent parts of :func:`_aic` (``vortex.induction_fixed``)."""
+    spec = kite.spec
+    surf = panel_surface(spec)
+    return vortex.induction_fixed(
+        points, panels, options.core, options.filaments, edge_left(spec),
+        point_surface=_point_surface(surf, points.shape[0]), panel_surface=surf,
+        edge_surface=edge_surface(spec), core_cross=options.core_cross, skip_own_bound=on_ac,
+    )  # fmt: skip
+
+
+def _point_surface(surf: np.ndarray, m: int) -> np.ndarray:
+    return surf if m == surf.shape[0] else np.concatenate([surf] * (m // surf.shape[0]))
+
+
+def _induction_points(panels: Panels, options: SolverOptions, cp, with_ac: bool):
+    """The points of :func:`_induction` and their ``on_ac`` mask: the control points,
+    and (VSM, ``with_ac``) the aerodynamic centres after them, one kernel over 2N
+    points (LLT: the control points are the aerodynamic centres)."""
     if options.model == "LLT":
-        aic = _aic(cp, kite, panels, state, options, on_ac=True)
-        return aic, aic
+        return cp, True
     if not with_ac:
-        return _aic(cp, kite, panels, state, options), None
+        return cp, False
     n = panels.n
     own = np.zeros((2 * n, n), dtype=bool)
     own[n:] = np.eye(n, dtype=bool)
-    both = _aic(jnp.concatenate([cp, panels.ac]), kite, panels, state, options, on_ac=own)
-    return tuple(a[:n] for a in both), tuple(a[n:] for a in both)
+    return jnp.concatenate([cp, panels.ac]), own
+
+
+def _induction_fixed(kite: Kite, panels: Panels, options: SolverOptions, cp, with_ac: bool):
+    """:func:`_aic_fixed` at the points of :func:`_induction`."""
+    points, on_ac = _induction_points(panels, options, cp, with_ac)
+    return _aic_fixed(points, kite, panels, options, on_ac)
+
+
+def _induction(
+    kite: Kite, panels: Panels, state: State, options: SolverOptions, cp, with_ac: bool, fixed=None
+):
+    """The induction matrices at the control points and (``with_ac``) at the
+    aerodynamic centres: from their fixed parts where given (:func:`known_geometry`),
+    else in one pass (``vortex.induction_components``)."""
+    if fixed is None:
+        points, on_ac = _induction_points(panels, options, cp, with_ac)
+        aic = _aic(points, kite, panels, state, options, on_ac)
+    else:
+        aic = vortex.induction_from_fixed(fixed, _wake_dir(state, options), edge_left(kite.spec))
+    if options.model == "LLT":
+        return aic, aic
+    if not with_ac:
+        return aic, None
+    n = panels.n
+    return tuple(a[:n] for a in aic), tuple(a[n:] for a in aic)
 
 
 def _wake_dir(state: State, options: SolverOptions):
@@ -309,17 +360,19 @@ def prepare_theta(kite: Kite, state: State, options: SolverOptions, panels: Pane
     return _prepare(kite, state, options, panels, with_ac=False)[:3]
 
 
-def _prepare(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True):
-    panels, ref, cp, aic, aic_ac = _vortex_system(kite, state, options, panels, with_ac)
+def _prepare(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True, fixed=None):
+    panels, ref, cp, aic, aic_ac = _vortex_system(kite, state, options, panels, with_ac, fixed)
     return panels, ref, _point_theta(kite, state, panels, ref, cp, aic), aic_ac
 
 
-def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True):
-    """Geometry and induction matrices; ``state`` enters only through the wake direction."""
+def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True, fixed=None):
+    """Geometry and induction matrices; ``state`` enters only through the wake direction.
+
+    ``panels`` and ``fixed`` (:func:`_induction_fixed`) are built here unless given."""
     panels = build_panels(kite) if panels is None else panels
     ref = reference_values(kite, panels)
     cp = panels.control_points(options.model)
-    aic, aic_ac = _induction(kite, panels, state, options, cp, with_ac)
+    aic, aic_ac = _induction(kite, panels, state, options, cp, with_ac, fixed)
     if options.model == "VSM":
         # The 2-D polar already holds the bound vortex's own 2-D downwash at 3/4 c.
         self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
@@ -352,16 +405,67 @@ def _point_data(kite: Kite, state: State, panels: Panels, ref, cp):
 
 
 @partial(jax.jit, static_argnames=("options",))
-def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Result:
-    panels, ref, theta, aic_ac = _prepare(kite, state, options)
+def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None, geometry=None) -> Result:
+    panels, fixed = (None, None) if geometry is None else geometry
+    panels, ref, theta, aic_ac = _prepare(kite, state, options, panels, fixed=fixed)
     static = _static(kite, options)
     gamma, status = solve_gamma(static, theta, gamma0)
     return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
 
 
 @partial(jax.jit, static_argnames=("options",))
-def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None) -> jax.Array:
-    return pack(_solve(kite, state, options, gamma0))
+def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None, geometry=None) -> jax.Array:
+    return pack(_solve(kite, state, options, gamma0, geometry))
+
+
+@partial(jax.jit, static_argnames=("options",))
+def _geometry(kite: Kite, options: SolverOptions):
+    panels = build_panels(kite)
+    return panels, _induction_fixed(kite, panels, options, panels.control_points(options.model), True)
+
+
+#: The state-independent geometry of the concrete kites solved last,
+#: ``(id(spec), options, ids of the params' leaves) → (spec, leaves, geometry)``. Spec
+#: and leaves are kept, so their ids cannot be reused while cached.
+_GEOMETRY_CACHE: collections.OrderedDict = collections.OrderedDict()
+_GEOMETRY_CACHE_SIZE = 8
+_GEOMETRY_CACHE_BYTES = 256 * 2**20
+
+
+def known_geometry(kite: Kite, options: SolverOptions):
+    """``(panels, fixed)`` of a concrete kite, built once; None for a traced kite.
+
+    A point-by-point solve rebuilds the same geometry at every call: the panels, and
+    the parts of the induction matrices that do not depend on the wake direction (the
+    bound vortices, the legs to the trailing edge and the point-to-origin vectors of
+    the semi-infinite filaments, ``vortex.induction_fixed``), most of the kernel's
+    work. They depend only on ``kite.spec``, ``kite.params`` and the options. When
+    every leaf of ``params`` is a concrete jax array (immutable), they come from a
+    small cache keyed on the identity of the spec and of those arrays, and the solve
+    takes them as an input; only the semi-infinite filaments along V∞ are built per
+    call. A kite that is traced (``grad`` or ``vmap`` with respect to its parameters)
+    or holds other leaves (NumPy arrays, which can change in place) gets None: its
+    geometry is built inside the solve, which gives the same numbers to rounding.
+    """
+    leaves = jax.tree_util.tree_leaves(kite.params)
+    key = (id(kite.spec), options, *map(id, leaves))
+    hit = _GEOMETRY_CACHE.get(key)
+    if hit is not None:
+        _GEOMETRY_CACHE.move_to_end(key)
+        return hit[2]
+    if not all(isinstance(x, jax.Array) and not isinstance(x, jax.core.Tracer) for x in leaves):
+        return None
+    geometry = _geometry(kite, options)
+    arrays = jax.tree_util.tree_leaves(geometry)
+    if any(isinstance(x, jax.core.Tracer) for x in arrays):
+        return None  # a concrete kite inside someone's jit: the arrays belong to that trace
+    _GEOMETRY_CACHE[key] = (kite.spec, leaves, geometry, sum(x.nbytes for x in arrays))
+    while len(_GEOMETRY_CACHE) > 1 and (
+        len(_GEOMETRY_CACHE) > _GEOMETRY_CACHE_SIZE
+        or sum(v[3] for v in _GEOMETRY_CACHE.values()) > _GEOMETRY_CACHE_BYTES
+    ):
+        _GEOMETRY_CACHE.popitem(last=False)
+    return geometry
 
 
 def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None) -> Result:
@@ -470,6 +574,12 @@ def solve(kite: Kite, state: State, options: SolverOptions = SolverOptions(), ga
 
     Called on concrete inputs, outside any transformation, the fields are read-only
     NumPy arrays on the host (views of one buffer: see :func:`pack`); inside ``jit``,
-    ``vmap``, ``grad`` or ``jacfwd`` they are traced jax arrays.
+    ``vmap``, ``grad`` or ``jacfwd`` they are traced jax arrays. A concrete kite's
+    panels and the state-independent parts of its induction matrices are built once and
+    reused by later concrete calls on the same kite and options (:func:`known_geometry`).
     """
-    return unpack(_solve_packed(kite, state, options, gamma0))
+    # Under a transformation of the state the one-pass kernel is faster: jax.jacfwd
+    # through the cached parts measured 15–17 % slower at 200 panels.
+    traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((state, gamma0)))
+    geometry = None if traced else known_geometry(kite, options)
+    return unpack(_solve_packed(kite, state, options, gamma0, geometry))

@@ -34,7 +34,15 @@ import numpy as np
 
 from .geometry import Panels
 
-__all__ = ["segment", "semi_infinite", "induction_components", "induction_matrix", "induced_velocity"]
+__all__ = [
+    "segment",
+    "semi_infinite",
+    "induction_components",
+    "induction_fixed",
+    "induction_from_fixed",
+    "induction_matrix",
+    "induced_velocity",
+]
 
 _INV_FOUR_PI = 1.0 / (4.0 * np.pi)
 _EPS2 = 1e-30
@@ -116,7 +124,73 @@ def induction_components(
     makes it recompute those per component). See :func:`induction_matrix` for the
     arguments; ``skip_own_bound`` may also be a static (M, N) boolean mask of the
     (point, horseshoe) pairs whose bound vortex is dropped.
+
+    Equal to rounding to :func:`induction_from_fixed` of :func:`induction_fixed`.
+    Here each edge's trailing system (leg and semi-infinite filament) is summed
+    before it enters the two horseshoes that share it: ``jax.jacfwd`` through the
+    matrix measured 10–24 % faster at 100–200 panels than with the two-part sum.
     """
+    bound, origin, leg, d2_edge = _parts(
+        points, panels, core, filaments, left, point_surface, panel_surface, edge_surface, core_cross,
+        skip_own_bound,
+    )  # fmt: skip
+    gl, gr = _edge_sides(np.asarray(left))
+    trail = _semi(*origin, tuple(wake_dir[i] for i in range(3)), d2_edge)
+    if leg is not None:
+        trail = tuple(leg[i] + trail[i] for i in range(3))
+    # Each edge's trailing system is shared by two horseshoes. XLA fuses it into both
+    # uses, so it is evaluated twice per (point, panel); forcing it into memory
+    # (awevsm._xla.materialize) measured slower at 100 panels.
+    return tuple(bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3))
+
+
+def induction_fixed(
+    points,
+    panels: Panels,
+    core: float,
+    filaments: int,
+    left: np.ndarray,
+    point_surface: np.ndarray | None = None,
+    panel_surface: np.ndarray | None = None,
+    edge_surface: np.ndarray | None = None,
+    core_cross: float = 0.0,
+    skip_own_bound=False,
+):
+    """The part of the induction matrix that does not depend on the wake direction.
+
+    Returns ``(bound, origin, d2_edge)``: ``bound``, three (M, N) arrays, holds the
+    bound vortices and (5 filaments) the trailing legs from the edges to the trailing
+    edge; ``origin = (r, u)``, each three (M, E) arrays, the vectors from the
+    semi-infinite filaments' origins (the trailing edge, or the edges for 3 filaments)
+    to the points and their unit vectors; ``d2_edge`` the squared cores of those
+    filaments, (1, E) or (M, E). Only the semi-infinite filaments depend on the wake
+    direction (:func:`induction_from_fixed`), so a solve whose geometry is fixed can
+    build this once. Arguments as :func:`induction_components`.
+    """
+    bound, origin, leg, d2_edge = _parts(
+        points, panels, core, filaments, left, point_surface, panel_surface, edge_surface, core_cross,
+        skip_own_bound,
+    )  # fmt: skip
+    if leg is not None:
+        gl, gr = _edge_sides(np.asarray(left))
+        bound = tuple(bound[i] + gr(leg[i]) - gl(leg[i]) for i in range(3))
+    return bound, origin, d2_edge
+
+
+def _parts(
+    points,
+    panels,
+    core,
+    filaments,
+    left,
+    point_surface,
+    panel_surface,
+    edge_surface,
+    core_cross,
+    skip_own_bound,
+):
+    """Bound vortices (M, N), the semi-infinite filaments' ``origin = (r, u)``, the
+    per-edge legs to the trailing edge (M, E) or None (3 filaments), edge cores δ²."""
     if filaments not in (3, 5):
         raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
     # Squared cores; the kernels only need δ².
@@ -141,49 +215,54 @@ def induction_components(
         return r, (r[0] * inv, r[1] * inv, r[2] * inv)
 
     r, u = unit(panels.edges)
-
-    def seg(r1, u1, r2, u2, r0, d2):
-        cx = r1[1] * r2[2] - r1[2] * r2[1]
-        cy = r1[2] * r2[0] - r1[0] * r2[2]
-        cz = r1[0] * r2[1] - r1[1] * r2[0]
-        c2 = cx * cx + cy * cy + cz * cz
-        l2 = d2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2])
-        fac = r0[0] * (u1[0] - u2[0]) + r0[1] * (u1[1] - u2[1]) + r0[2] * (u1[2] - u2[2])
-        k = fac * _INV_FOUR_PI / jnp.sqrt(c2 * c2 + l2 * l2 + _EPS2 * _EPS2)
-        return cx * k, cy * k, cz * k
-
-    def semi(r1, u1, d, d2):
-        cx = d[1] * r1[2] - d[2] * r1[1]
-        cy = d[2] * r1[0] - d[0] * r1[2]
-        cz = d[0] * r1[1] - d[1] * r1[0]
-        c2 = cx * cx + cy * cy + cz * cz
-        k = (
-            (1.0 + d[0] * u1[0] + d[1] * u1[1] + d[2] * u1[2])
-            * _INV_FOUR_PI
-            / jnp.sqrt(c2 * c2 + d2 * d2 + _EPS2 * _EPS2)
-        )
-        return cx * k, cy * k, cz * k
-
     gl, gr = _edge_sides(left)
     r0 = tuple((panels.B - panels.A)[None, :, i] for i in range(3))
-    bound = seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
+    bound = _seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
     if skip_own_bound is not False:
         mask = np.eye(panels.A.shape[0], dtype=bool) if skip_own_bound is True else np.asarray(skip_own_bound)
         keep = jnp.asarray(~mask, dtype=float)
         bound = tuple(keep * x for x in bound)
+    if filaments == 3:
+        return bound, (r, u), None, d2_edge
+    rt, ut = unit(panels.edges_te)
+    leg0 = tuple((panels.edges_te - panels.edges)[None, :, i] for i in range(3))
+    return bound, (rt, ut), _seg(r, u, rt, ut, leg0, d2_edge), d2_edge
+
+
+def induction_from_fixed(fixed, wake_dir, left: np.ndarray):
+    """``(AIC_x, AIC_y, AIC_z)`` from :func:`induction_fixed`'s parts and the wake
+    direction d (3,): the semi-infinite filaments along d added to ``bound``."""
+    bound, (r, u), d2_edge = fixed
+    gl, gr = _edge_sides(np.asarray(left))
     d = tuple(wake_dir[i] for i in range(3))
-    if filaments == 5:
-        rt, ut = unit(panels.edges_te)
-        leg0 = tuple((panels.edges_te - panels.edges)[None, :, i] for i in range(3))
-        leg = seg(r, u, rt, ut, leg0, d2_edge)
-        sm = semi(rt, ut, d, d2_edge)
-        trail = tuple(leg[i] + sm[i] for i in range(3))
-    else:
-        trail = semi(r, u, d, d2_edge)
-    # Each edge's trailing system is shared by two horseshoes. XLA fuses it into both
-    # uses, so it is evaluated twice per (point, panel); forcing it into memory
-    # (awevsm._xla.materialize) measured slower at 100 panels.
-    return tuple(bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3))
+    sm = _semi(r, u, d, d2_edge)
+    return tuple(bound[i] + gr(sm[i]) - gl(sm[i]) for i in range(3))
+
+
+def _seg(r1, u1, r2, u2, r0, d2):
+    """``segment`` from the point-to-end vectors r and their unit vectors u."""
+    cx = r1[1] * r2[2] - r1[2] * r2[1]
+    cy = r1[2] * r2[0] - r1[0] * r2[2]
+    cz = r1[0] * r2[1] - r1[1] * r2[0]
+    c2 = cx * cx + cy * cy + cz * cz
+    l2 = d2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2])
+    fac = r0[0] * (u1[0] - u2[0]) + r0[1] * (u1[1] - u2[1]) + r0[2] * (u1[2] - u2[2])
+    k = fac * _INV_FOUR_PI / jnp.sqrt(c2 * c2 + l2 * l2 + _EPS2 * _EPS2)
+    return cx * k, cy * k, cz * k
+
+
+def _semi(r1, u1, d, d2):
+    """``semi_infinite`` from the point-to-origin vector r and its unit vector u."""
+    cx = d[1] * r1[2] - d[2] * r1[1]
+    cy = d[2] * r1[0] - d[0] * r1[2]
+    cz = d[0] * r1[1] - d[1] * r1[0]
+    c2 = cx * cx + cy * cy + cz * cz
+    k = (
+        (1.0 + d[0] * u1[0] + d[1] * u1[1] + d[2] * u1[2])
+        * _INV_FOUR_PI
+        / jnp.sqrt(c2 * c2 + d2 * d2 + _EPS2 * _EPS2)
+    )
+    return cx * k, cy * k, cz * k
 
 
 def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: int, left: np.ndarray, **kw):

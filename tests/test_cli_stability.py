@@ -73,6 +73,7 @@ def test_downwash_bad_range(capsys):
     assert rc == 2 and "--x" in err
 
 
+@pytest.mark.slow
 def test_moments_with_and_without_tail(capsys, tmp_path):
     png = tmp_path / "m.png"
     rc, out, _ = run(

@@ -93,6 +93,7 @@ def test_downwash_gradient_by_autodiff(case):
     assert 0.25 < g < 0.45
 
 
+@pytest.mark.slow
 def test_surface_subset(case):
     k = awevsm.load_kite("elliptic-ar16-tails")
     st = awevsm.State.create(np.deg2rad(4.0), airspeed=30.0)

@@ -71,6 +71,7 @@ def test_frozen_skips_newton_where_the_chord_converged(system):
     assert 1 <= int(r.iterations) < 40
 
 
+@pytest.mark.slow
 def test_frozen_past_stall_falls_back_to_newton():
     # Reference at 5°; at 22° the section slope is negative and the chord iteration
     # with the attached-flow Jacobian cannot converge: Newton finishes from its iterate.

@@ -139,6 +139,34 @@ def test_induction_matrix_matches_direct_sum():
         np.testing.assert_allclose(np.asarray(aic[0, i]), direct, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.parametrize("filaments", [3, 5])
+def test_fixed_parts_plus_semi_infinite_filaments_equal_the_one_pass_matrix(filaments):
+    # awevsm.solve caches induction_fixed per concrete kite and adds the filaments along
+    # V∞ per call; the sum must be the one-pass matrix, with cross-surface cores and
+    # the own-bound mask, for wake directions with sideslip.
+    from awevsm.aero import _induction_points
+    from awevsm.geometry import edge_left, edge_surface, panel_surface
+
+    k = awevsm.load_kite("elliptic-ar16-tails")
+    p = awevsm.build_panels(k)
+    opts = awevsm.SolverOptions(filaments=filaments)
+    points, own = _induction_points(p, opts, p.control_points("VSM"), True)
+    surf = panel_surface(k.spec)
+    kw = dict(
+        point_surface=np.concatenate([surf, surf]), panel_surface=surf, edge_surface=edge_surface(k.spec),
+        core_cross=2.0, skip_own_bound=own,
+    )  # fmt: skip
+    left = edge_left(k.spec)
+    fixed = vortex.induction_fixed(points, p, 1e-3, filaments, left, **kw)
+    for a, b in ((0.1, 0.0), (0.3, -0.2)):
+        d = jnp.array([np.cos(a) * np.cos(b), -np.sin(b), np.sin(a) * np.cos(b)])
+        one = vortex.induction_components(points, p, d, 1e-3, filaments, left, **kw)
+        two = vortex.induction_from_fixed(fixed, d, left)
+        scale = max(float(jnp.max(jnp.abs(x))) for x in one)
+        for x, y in zip(one, two, strict=True):
+            np.testing.assert_allclose(np.asarray(y), np.asarray(x), rtol=0, atol=1e-13 * scale)
+
+
 def test_trefftz_drag_equals_quadratic_form_on_two_surfaces():
     # Two surfaces: two runs of edges. The drag (matrix-free, K·(LΓ)) must equal
     # −½ Γ·QΓ, and Q must equal the per-horseshoe sum of projected 2-D vortices.

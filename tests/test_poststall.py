@@ -35,6 +35,7 @@ def _independent_residual(kite, alpha, gamma):
     return float(jnp.max(jnp.abs(f)) / _scale(theta))
 
 
+@pytest.mark.slow
 def test_every_point_converged_or_flagged(ar8, sweeps):
     for sw in sweeps:
         for a, r in zip(sw.alpha, sw.results, strict=True):

@@ -23,7 +23,9 @@ BODY = awevsm.SolverOptions(wake="body")
 
 def test_concrete_result_is_numpy_views_equal_to_the_jax_result():
     r = awevsm.solve(KITE, STATE)
-    ref = aero._solve(KITE, STATE, awevsm.SolverOptions())  # the Result of jax arrays
+    # The Result of jax arrays, on the same (cached) geometry.
+    opts = awevsm.SolverOptions()
+    ref = aero._solve(KITE, STATE, opts, geometry=aero.known_geometry(KITE, opts))
     leaves, ref_leaves = jax.tree_util.tree_leaves(r), jax.tree_util.tree_leaves(ref)
     assert len(leaves) == len(ref_leaves) == 18
     for a, b in zip(leaves, ref_leaves, strict=True):
@@ -85,3 +87,43 @@ def test_frozen_result_is_numpy_and_equals_solve():
     assert isinstance(r.CL, np.ndarray) and isinstance(r.gamma, np.ndarray)
     np.testing.assert_allclose(r.gamma, ref.gamma, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(r.CL, ref.CL, rtol=1e-11)
+
+
+def test_geometry_is_built_once_per_concrete_kite_and_follows_changes():
+    kite = wing(panels=10, dihedral_deg=4.0)
+    opts = awevsm.SolverOptions()
+    first = aero.known_geometry(kite, opts)
+    assert aero.known_geometry(kite, opts) is first  # cached
+    assert aero.known_geometry(kite, awevsm.SolverOptions(filaments=3)) is not first  # per options
+    # Built inside the solve (the traced-kite path) or cached: the same numbers.
+    fresh = aero.unpack(np.asarray(aero._solve_packed(kite, STATE, opts)))
+    cached = awevsm.solve(kite, STATE)
+    for a, b in zip(jax.tree_util.tree_leaves(cached), jax.tree_util.tree_leaves(fresh), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+    # A parameter replaced in place (the params dict is mutable) gives new panels.
+    kite.params["wing"]["span"] = jnp.asarray(12.0)
+    assert aero.known_geometry(kite, opts) is not first
+    longer = awevsm.solve(kite, STATE)
+    direct = aero.unpack(np.asarray(aero._solve_packed(kite, STATE, opts)))
+    np.testing.assert_allclose(longer.CL, direct.CL, rtol=1e-12)
+    assert abs(float(longer.CL) - float(cached.CL)) > 1e-3  # a longer wing, more lift slope
+    assert float(np.max(longer.ac[:, 1])) > 5.9
+
+
+def test_no_geometry_cache_for_numpy_leaves_or_a_traced_kite():
+    """(Derivatives with respect to the kite, through panels built inside the solve,
+    are checked against finite differences in tests/test_autodiff.py.)"""
+    kite = wing(panels=10)
+    numpy_kite = dataclasses.replace(kite, params=jax.tree_util.tree_map(np.asarray, kite.params))
+    opts = awevsm.SolverOptions()
+    assert aero.known_geometry(numpy_kite, opts) is None  # NumPy arrays can change in place
+    seen = []
+    jax.jit(lambda k: seen.append(aero.known_geometry(k, opts)) or 0.0)(kite)
+    assert seen == [None]
+    # A concrete kite closed over inside a jit: its panels belong to that trace and
+    # are not cached (no tracer escapes); outside, the kite gets concrete panels.
+    fresh = wing(panels=10)
+    cl = jax.jit(lambda a: awevsm.solve(fresh, dataclasses.replace(STATE, alpha=a)).CL)(0.09)
+    geometry = aero.known_geometry(fresh, opts)
+    assert not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(geometry))
+    np.testing.assert_allclose(cl, awevsm.solve(fresh, STATE).CL, rtol=1e-12)

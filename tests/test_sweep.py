@@ -143,6 +143,7 @@ STALL_KITE = wing(span=8.0, root_chord=1.0, panels=16, airfoil="naca2412")
 BODY = awevsm.SolverOptions(wake="body")
 
 
+@pytest.mark.slow
 def test_chord_sweep_equals_newton_through_stall():
     # One inverse Jacobian (at the median state, α = 12.5°, β = 2°) for α = 0 … 25°, β = 0, 4°,
     # with rates: the chord iteration converges the attached points; past stall it
@@ -216,6 +217,7 @@ def test_warm_start_follows_the_branch_through_stall():
         awevsm.sweep(kite, awevsm.State.create(0.1), warm_start=True)
 
 
+@pytest.mark.slow
 def test_gauss_linear_solve_matches_lapack_and_differentiates():
     from awevsm.solver import gauss_lu_factor, gauss_lu_solve
 
@@ -358,6 +360,7 @@ def test_sharded_equals_unsharded(background):
         np.testing.assert_allclose(res["1lu"][f], v, rtol=1e-13, atol=1e-14)
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(300)
 def test_two_processes_with_jax_distributed(batch):
     # Two processes of one CPU device each on this host, joined by jax.distributed

@@ -196,6 +196,7 @@ def test_gravity_form(kite, cond, base):
         _ok(T.trim(kite, cond.replace(azimuth=np.radians(az)), og))
 
 
+@pytest.mark.slow
 def test_lumped_tether_trim_and_comparison(kite, cond, base):
     ol = T.TrimOptions(tether="lumped")
     r = T.trim(kite, cond, ol)
@@ -217,6 +218,7 @@ def test_lumped_tether_trim_and_comparison(kite, cond, base):
     assert pos[-1, 1] == pytest.approx(-float(r.x[1]), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_linear_stability_about_trim(kite, cond, base):
     st = T.linear_stability(kite, cond, base, OPTS)
     # The trim is an equilibrium of the rigid-body equations in the rotating frame.
