@@ -178,19 +178,6 @@ def _layout(n: int) -> tuple[slice, ...]:
     return tuple(slice(a, b) for a, b in itertools.pairwise(ends))
 
 
-def _aic_fixed(points, kite: Kite, panels: Panels, options: SolverOptions, on_ac=False):
-    """The wake-direction-independent parts of :func:`_aic` (``vortex.induction_fixed``)."""
-    spec = kite.spec
-    surf = panel_surface(spec)
-    m = points.shape[0]
-    point_surface = surf if m == surf.shape[0] else np.concatenate([surf] * (m // surf.shape[0]))
-    return vortex.induction_fixed(
-        points, panels, options.core, options.filaments, edge_left(spec),
-        point_surface=point_surface, panel_surface=surf,
-        edge_surface=edge_surface(spec), core_cross=options.core_cross, skip_own_bound=on_ac,
-    )  # fmt: skip
-
-
 def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOptions, on_ac=False):
     """Induction matrix ``(AIC_x, AIC_y, AIC_z)``, each (M, N), at one point per row.
 
