@@ -120,6 +120,7 @@ def test_isolated_wing_cnb_is_a_near_field_drag_residual(tapered_wing):
     assert abs(a["Cnb"]) < 0.02 * abs(a["Clb"])
 
 
+@pytest.mark.slow
 def test_wing_with_horizontal_and_vertical_tail(tailed_kite):
     # Matched strips: AVL's spanwise vortices are awevsm's panels. Both codes give
     # vortices seen from another surface a core of 2 strip widths (AVL's VRCOREW), so the

@@ -33,6 +33,7 @@ def test_derivatives_json_uses_avl_names(capsys):
     assert doc["static_margin"] == pytest.approx(-d["Cma"] / d["CLa"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_neutral_point_is_where_cma_vanishes():
     # AVL's Xnp = x_ref − c Cma/CLa neglects the α-derivatives of the chordwise force
     # (CL sin α, CD cos α) times the arm: exact only as α → 0. At α = 0.5° the moment

@@ -76,6 +76,7 @@ def test_far_wake_is_the_flat_wake_value(case):
     assert ratio[3] > 1.10  # 2 chords
 
 
+@pytest.mark.slow
 def test_downwash_gradient_by_autodiff(case):
     k, opts = case["kite"], case["opts"]
     P = jnp.array([[case["cr"] / 4 + 5 * case["cr"], 0.0, 0.0]])

@@ -88,6 +88,7 @@ def test_frozen_past_stall_falls_back_to_newton():
     assert not bool(solve_shared(STALL, batch, system.j_inv, BODY).status.converged[0])
 
 
+@pytest.mark.slow
 def test_frozen_derivatives_match_solve(system):
     def coefs(f, x):
         s = awevsm.State(alpha=x[0], beta=x[1], airspeed=23.0, rho=1.1, rates=x[2:5])

@@ -48,6 +48,7 @@ def test_2d_limit_thin_airfoil():
     assert float(r.cl[mid]) == pytest.approx(2 * np.pi * a, rel=5e-3)
 
 
+@pytest.mark.slow
 def test_vsm_without_self_term_would_fail_2d_limit():
     # Shows the self-term matters: without it the 3/4-chord point sees the bound
     # vortex's own 2-D downwash Γ/(πc) and c_l collapses (c_l = 2π(α − c_l/2π)).
