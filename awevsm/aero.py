@@ -17,8 +17,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _flat, vortex
 from . import polars as _polars
-from . import vortex
 from ._math import atan2, cross3, dot3
 from .errors import InputError
 from .geometry import (
@@ -405,6 +405,14 @@ def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None,
     return pack(_solve(kite, state, options, gamma0, geometry))
 
 
+@partial(jax.jit, static_argnames=("options", "layout"))
+def _solve_flat(buffers, state: State, options: SolverOptions, layout, gamma0=None) -> jax.Array:
+    """:func:`_solve_packed` on a kite and its cached geometry held as a few buffers
+    (:func:`_known`, ``awevsm._flat``): at 31 panels, 47 arguments become 7."""
+    kite, geometry = _flat.unpack(buffers, layout)
+    return pack(_solve(kite, state, options, gamma0, geometry))
+
+
 @partial(jax.jit, static_argnames=("options",))
 def _geometry(kite: Kite, options: SolverOptions):
     panels = build_panels(kite)
@@ -434,6 +442,14 @@ def known_geometry(kite: Kite, options: SolverOptions):
     or holds other leaves (NumPy arrays, which can change in place) gets None: its
     geometry is built inside the solve, which gives the same numbers to rounding.
     """
+    entry = _known(kite, options)
+    return None if entry is None else entry[0]
+
+
+def _known(kite: Kite, options: SolverOptions):
+    """``(geometry, flat)`` of a concrete kite, or None (:func:`known_geometry`).
+    ``flat`` is ``(buffers, layout)``: the kite and its geometry as a few buffers
+    (``awevsm._flat``), the arguments of :func:`_solve_flat`."""
     leaves = jax.tree_util.tree_leaves(kite.params)
     key = (id(kite.spec), options, *map(id, leaves))
     hit = _GEOMETRY_CACHE.get(key)
@@ -446,13 +462,16 @@ def known_geometry(kite: Kite, options: SolverOptions):
     arrays = jax.tree_util.tree_leaves(geometry)
     if any(isinstance(x, jax.core.Tracer) for x in arrays):
         return None  # a concrete kite inside someone's jit: the arrays belong to that trace
-    _GEOMETRY_CACHE[key] = (kite.spec, leaves, geometry, sum(x.nbytes for x in arrays))
+    flat = _flat.pack((kite, geometry))
+    entry = (geometry, flat)
+    nbytes = sum(x.nbytes for x in arrays) + (0 if flat is None else sum(b.nbytes for b in flat[0]))
+    _GEOMETRY_CACHE[key] = (kite.spec, leaves, entry, nbytes)
     while len(_GEOMETRY_CACHE) > 1 and (
         len(_GEOMETRY_CACHE) > _GEOMETRY_CACHE_SIZE
         or sum(v[3] for v in _GEOMETRY_CACHE.values()) > _GEOMETRY_CACHE_BYTES
     ):
         _GEOMETRY_CACHE.popitem(last=False)
-    return geometry
+    return entry
 
 
 def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None) -> Result:
@@ -568,5 +587,8 @@ def solve(kite: Kite, state: State, options: SolverOptions = SolverOptions(), ga
     # Under a transformation of the state the one-pass kernel is faster: jax.jacfwd
     # through the cached parts measured 15–17 % slower at 200 panels.
     traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((state, gamma0)))
-    geometry = None if traced else known_geometry(kite, options)
-    return unpack(_solve_packed(kite, state, options, gamma0, geometry))
+    geometry, flat = (None, None) if traced else (_known(kite, options) or (None, None))
+    if flat is None:
+        return unpack(_solve_packed(kite, state, options, gamma0, geometry))
+    buffers, layout = flat
+    return unpack(_solve_flat(buffers, state, options, layout, gamma0))

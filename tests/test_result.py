@@ -127,3 +127,33 @@ def test_no_geometry_cache_for_numpy_leaves_or_a_traced_kite():
     geometry = aero.known_geometry(fresh, opts)
     assert not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(geometry))
     np.testing.assert_allclose(cl, awevsm.solve(fresh, STATE).CL, rtol=1e-12)
+
+
+def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
+    """awevsm._flat: a concrete solve passes the kite and its cached geometry as a few
+    buffers (one per trailing shape) with a static layout."""
+    from awevsm import _flat
+
+    opts = awevsm.SolverOptions()
+    kite = wing(panels=10, dihedral_deg=4.0)
+    tree = (kite, aero.known_geometry(kite, opts))
+    buffers, layout = _flat.pack(tree)
+    n_leaves = len(jax.tree_util.tree_leaves(tree))
+    assert len(buffers) < n_leaves // 4
+    back = jax.jit(_flat.unpack, static_argnums=1)(buffers, layout)
+    assert jax.tree_util.tree_structure(back) == jax.tree_util.tree_structure(tree)
+    for a, b in zip(jax.tree_util.tree_leaves(back), jax.tree_util.tree_leaves(tree), strict=True):
+        np.testing.assert_array_equal(a, b)
+    # Another span, same structure: an equal layout, so no new program.
+    other = wing(panels=10, dihedral_deg=4.0, span=14.0)
+    r = awevsm.solve(kite, STATE)
+    size = aero._solve_flat._cache_size()
+    r_other = awevsm.solve(other, STATE)
+    assert aero._solve_flat._cache_size() == size
+    assert _flat.pack((other, aero.known_geometry(other, opts)))[1] == layout
+    assert float(r_other.CL) > float(r.CL) + 1e-3  # larger aspect ratio: more lift slope
+    # Another panel count: another layout.
+    coarse = wing(panels=8, dihedral_deg=4.0)
+    assert _flat.pack((coarse, aero.known_geometry(coarse, opts)))[1] != layout
+    # Mixed dtypes are not packed.
+    assert _flat.pack((jnp.zeros(3), jnp.zeros(2, dtype=jnp.int32))) is None

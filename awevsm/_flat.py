@@ -1,0 +1,103 @@
+"""A pytree of arrays of one dtype held as a few buffers: few arguments of a compiled call.
+
+A jitted call pays for every leaf of its arguments: the C++ dispatch flattens the
+pytrees, checks each leaf's type, shape and placement, and hands each buffer to the
+executable. For the 47 leaves of a 31-panel kite with its cached geometry that is
+about 15 µs of a 0.2 ms solve (a trivial jitted function: 28 µs with those 47
+leaves, 13 µs with one buffer instead; docs/solver.md, Performance). The arrays that
+stay the same between calls are therefore concatenated once, and the compiled function
+takes them apart again with static slices, which XLA fuses into their consumers.
+
+Leaves are grouped by their trailing dimensions and stacked along the first, so each
+leaf is a block of whole rows of its buffer. Slicing rows keeps the consumers' index
+arithmetic that of the original array; a single raveled buffer, whose slices are
+reshaped inside the fused loops, made a 100-panel solve 7 % slower.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["Layout", "pack", "unpack"]
+
+
+def _key(shape) -> tuple[int, ...]:
+    return tuple(shape[1:]) if len(shape) else ()
+
+
+def _rows(shape) -> int:
+    return int(shape[0]) if len(shape) else 1
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Layout:
+    """Where each leaf of a pytree sits in its buffers: a static argument of ``jit``.
+
+    ``groups`` are the trailing dimensions of each buffer; leaf k is rows
+    ``start[k] : start[k] + rows`` of buffer ``group[k]``. Two layouts are equal when
+    their tree structures (aux data included) and leaf shapes are, so kites of one
+    structure share one compiled program. The hash is computed once: ``jit`` hashes
+    its static arguments at every call.
+    """
+
+    treedef: jax.tree_util.PyTreeDef
+    shapes: tuple[tuple[int, ...], ...]
+    groups: tuple[tuple[int, ...], ...] = dataclasses.field(init=False, compare=False)
+    _hash: int = dataclasses.field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "groups", tuple(dict.fromkeys(_key(s) for s in self.shapes)))
+        object.__setattr__(self, "_hash", hash((self.treedef, self.shapes)))
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other) -> bool:
+        if self is other:
+            return True
+        return (
+            isinstance(other, Layout)
+            and self._hash == other._hash
+            and self.shapes == other.shapes
+            and self.treedef == other.treedef
+        )
+
+    def slots(self):
+        """``(group index, first row, rows)`` of each leaf, in ``tree_flatten`` order."""
+        index = {g: i for i, g in enumerate(self.groups)}
+        used = [0] * len(self.groups)
+        out = []
+        for s in self.shapes:
+            g, n = index[_key(s)], _rows(s)
+            out.append((g, used[g], n))
+            used[g] += n
+        return out
+
+
+def pack(tree) -> tuple[tuple[jax.Array, ...], Layout] | None:
+    """``(buffers, layout)`` of ``tree``: its leaves stacked by trailing dimensions,
+    in ``tree_flatten`` order. None unless every leaf is a float64 array (a mixed
+    tree would need buffers per dtype; none of awevsm's has one)."""
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    if not leaves or any(jnp.result_type(x) != jnp.float64 for x in leaves):
+        return None
+    layout = Layout(treedef, tuple(tuple(int(d) for d in np.shape(x)) for x in leaves))
+    parts = [[] for _ in layout.groups]
+    for x, (g, _, n) in zip(leaves, layout.slots(), strict=True):
+        parts[g].append(jnp.reshape(x, (n, *layout.groups[g])))
+    return tuple(jnp.concatenate(p) for p in parts), layout
+
+
+def unpack(buffers, layout: Layout):
+    """The pytree :func:`pack` made ``buffers`` from, as row blocks of them (inside
+    ``jit``: static slices, fused by XLA into their consumers)."""
+    leaves = []
+    for s, (g, a, n) in zip(layout.shapes, layout.slots(), strict=True):
+        b = buffers[g]
+        block = jax.lax.slice_in_dim(b, a, a + n, axis=0)
+        leaves.append(block.reshape(s) if block.shape != s else block)
+    return jax.tree_util.tree_unflatten(layout.treedef, leaves)
