@@ -37,7 +37,7 @@ from .loads import coefficients, panel_forces
 from .solver import BATCHED, SolverOptions, Status, _Static, chord_solve_batch, induced, jacobian, solve_gamma
 from .state import State
 
-__all__ = ["Result", "solve", "prepare_theta", "known_geometry"]
+__all__ = ["Result", "VortexSystem", "solve", "prepare_theta", "known_geometry", "vortex_system"]
 
 
 @jax.tree_util.register_dataclass
@@ -176,6 +176,66 @@ def _layout(n: int) -> tuple[slice, ...]:
     """The slices of ``force``, ``moment``, ``gamma``, ``alpha_eff``, ``cl``, ``ac``."""
     ends = (12, 15, 18, 18 + n, 18 + 2 * n, 18 + 3 * n, 18 + 6 * n)
     return tuple(slice(a, b) for a, b in itertools.pairwise(ends))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class VortexSystem:
+    """The state-independent vortex system of a kite with the wake along body x
+    (``wake="body"``): arrays, a pytree.
+
+    Attributes:
+        panels: the panels (:func:`awevsm.build_panels`).
+        ref: reference values (area, span, chord, point).
+        cp: control points (N, 3) [m].
+        matrices: (7N, N), the matrices that multiply Γ, stacked so that one product
+            gives every induced quantity of a solve: the induction matrix at the
+            control points (three components, with the VSM self-term), at the
+            aerodynamic centres (three), and the Trefftz-plane drag matrix
+            (``vortex.trefftz_matrix``). Read them as :attr:`aic`, :attr:`aic_ac`
+            and :attr:`q_ff`.
+    """
+
+    panels: Panels
+    ref: dict
+    cp: jax.Array
+    matrices: jax.Array
+
+    def _block(self, k):
+        n = self.matrices.shape[-1]
+        return self.matrices[k * n : (k + 1) * n]
+
+    @property
+    def aic(self) -> tuple:
+        """Induction matrix at the control points, three (N, N) components."""
+        return tuple(self._block(k) for k in range(3))
+
+    @property
+    def aic_ac(self) -> tuple:
+        """Induction matrix at the aerodynamic centres, three (N, N) components."""
+        return tuple(self._block(k) for k in range(3, 6))
+
+    @property
+    def q_ff(self) -> jax.Array:
+        """Trefftz-plane drag matrix (N, N): D_ff = −½ Γ·Q Γ."""
+        return self._block(6)
+
+
+def _check_body(options: SolverOptions):
+    if options.wake != "body":
+        raise InputError(
+            "options.wake",
+            options.wake,
+            '"body": only with the legs along x is the vortex system independent of the state',
+        )
+
+
+def vortex_system(kite: Kite, options: SolverOptions, panels: Panels | None = None) -> VortexSystem:
+    """The :class:`VortexSystem` of ``kite`` (``options.wake`` must be ``"body"``)."""
+    _check_body(options)
+    panels, ref, cp, aic, aic_ac = _vortex_system(kite, None, options, panels)
+    q_ff = _trefftz_matrix(kite, panels, None, options)
+    return VortexSystem(panels, ref, cp, jnp.concatenate([*aic, *aic_ac, q_ff], axis=0))
 
 
 def _aic(points, kite: Kite, panels: Panels, state: State, options: SolverOptions, on_ac=False):
@@ -393,11 +453,26 @@ def _point_data(kite: Kite, state: State, panels: Panels, ref, cp):
 
 @partial(jax.jit, static_argnames=("options",))
 def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None, geometry=None) -> Result:
+    if isinstance(geometry, VortexSystem):
+        return _solve_on(geometry, kite, state, options, gamma0)
     panels, fixed = (None, None) if geometry is None else geometry
     panels, ref, theta, aic_ac = _prepare(kite, state, options, panels, fixed=fixed)
     static = _static(kite, options)
     gamma, status = solve_gamma(static, theta, gamma0)
     return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
+
+
+def _solve_on(system: VortexSystem, kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Result:
+    """Newton on a known vortex system (the wake along x): the induction matrices, the
+    self-term and the Trefftz matrix are not rebuilt, and one product of
+    ``system.matrices`` gives the loads' induced velocities and the Trefftz drag."""
+    static = _static(kite, options)
+    theta = _point_theta(kite, state, system.panels, system.ref, system.cp, system.aic)
+    gamma, status = solve_gamma(static, theta, gamma0)
+    return _loads(
+        kite, state, options, static, system.panels, system.ref, theta, system.aic_ac, gamma, status,
+        stacked=system.matrices,
+    )  # fmt: skip
 
 
 @partial(jax.jit, static_argnames=("options",))
@@ -416,6 +491,8 @@ def _solve_flat(buffers, state: State, options: SolverOptions, layout, gamma0=No
 @partial(jax.jit, static_argnames=("options",))
 def _geometry(kite: Kite, options: SolverOptions):
     panels = build_panels(kite)
+    if options.wake == "body":
+        return vortex_system(kite, options, panels)
     return panels, _induction_fixed(kite, panels, options, panels.control_points(options.model), True)
 
 
@@ -428,7 +505,8 @@ _GEOMETRY_CACHE_BYTES = 256 * 2**20
 
 
 def known_geometry(kite: Kite, options: SolverOptions):
-    """``(panels, fixed)`` of a concrete kite, built once; None for a traced kite.
+    """``(panels, fixed)`` of a concrete kite, built once (with ``wake="body"`` its
+    whole :class:`VortexSystem`); None for a traced kite.
 
     A point-by-point solve rebuilds the same geometry at every call: the panels, and
     the parts of the induction matrices that do not depend on the wake direction (the
@@ -438,7 +516,9 @@ def known_geometry(kite: Kite, options: SolverOptions):
     every leaf of ``params`` is a concrete jax array (immutable), they come from a
     small cache keyed on the identity of the spec and of those arrays, and the solve
     takes them as an input; only the semi-infinite filaments along V∞ are built per
-    call. A kite that is traced (``grad`` or ``vmap`` with respect to its parameters)
+    call. With the wake along body x nothing depends on the state, and the cache holds
+    the whole vortex system, Trefftz matrix included (:func:`vortex_system`). A kite
+    that is traced (``grad`` or ``vmap`` with respect to its parameters)
     or holds other leaves (NumPy arrays, which can change in place) gets None: its
     geometry is built inside the solve, which gives the same numbers to rounding.
     """
@@ -479,7 +559,7 @@ def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, stat
 
     ``stacked`` (7N, N): the induction matrices at the control points and at the
     aerodynamic centres and the Trefftz drag matrix in one block
-    (``frozen.FrozenSystem.matrices``), for one product instead of seven.
+    (:attr:`VortexSystem.matrices`), for one product instead of seven.
     """
     if stacked is None:
         w_cp, w_ac, q_gamma = induced(theta["aic"], gamma), induced(aic_ac, gamma), None

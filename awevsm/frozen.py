@@ -24,21 +24,20 @@ import dataclasses
 from functools import partial
 
 import jax
-import jax.numpy as jnp
 
 from .aero import (
     Result,
+    VortexSystem,
+    _check_body,
     _loads,
     _point_theta,
     _static,
-    _trefftz_matrix,
-    _vortex_system,
     pack,
     reference_inverse,
     unpack,
+    vortex_system,
 )
-from .errors import InputError
-from .geometry import Kite, Panels
+from .geometry import Kite
 from .solver import BATCHED, SolverOptions, chord_solve_batch, solve_gamma
 from .state import State
 
@@ -47,55 +46,12 @@ __all__ = ["FrozenSystem", "freeze", "solve_frozen"]
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
-class FrozenSystem:
-    """The state-independent part of a solve (arrays; a pytree).
+class FrozenSystem(VortexSystem):
+    """A :class:`awevsm.aero.VortexSystem` (``panels``, ``ref``, ``cp``, ``matrices``
+    and their blocks ``aic``, ``aic_ac``, ``q_ff``) and the inverse Γ Jacobian at the
+    reference state, ``j_inv`` (N, N), which preconditions the chord iteration."""
 
-    Attributes:
-        panels: the panels (:func:`awevsm.build_panels`).
-        ref: reference values (area, span, chord, point).
-        cp: control points (N, 3) [m].
-        matrices: (7N, N), the matrices that multiply Γ, stacked so that one product
-            gives every induced quantity of a solve: the induction matrix at the
-            control points (three components, with the VSM self-term), at the
-            aerodynamic centres (three), and the Trefftz-plane drag matrix
-            (``vortex.trefftz_matrix``). Read them as :attr:`aic`, :attr:`aic_ac`
-            and :attr:`q_ff`.
-        j_inv: inverse Γ Jacobian at the reference state (N, N).
-    """
-
-    panels: Panels
-    ref: dict
-    cp: jax.Array
-    matrices: jax.Array
     j_inv: jax.Array
-
-    def _block(self, k):
-        n = self.matrices.shape[-1]
-        return self.matrices[k * n : (k + 1) * n]
-
-    @property
-    def aic(self) -> tuple:
-        """Induction matrix at the control points, three (N, N) components."""
-        return tuple(self._block(k) for k in range(3))
-
-    @property
-    def aic_ac(self) -> tuple:
-        """Induction matrix at the aerodynamic centres, three (N, N) components."""
-        return tuple(self._block(k) for k in range(3, 6))
-
-    @property
-    def q_ff(self) -> jax.Array:
-        """Trefftz-plane drag matrix (N, N): D_ff = −½ Γ·Q Γ."""
-        return self._block(6)
-
-
-def _check(options: SolverOptions):
-    if options.wake != "body":
-        raise InputError(
-            "options.wake",
-            options.wake,
-            '"body": only with the legs along x is the vortex system independent of the state',
-        )
 
 
 def freeze(kite: Kite, options: SolverOptions = SolverOptions(wake="body"), reference: State | None = None):
@@ -105,7 +61,7 @@ def freeze(kite: Kite, options: SolverOptions = SolverOptions(wake="body"), refe
     5°, V = 1 m/s; the Jacobian does not depend on the airspeed). Solves converge in
     the fewest steps near it.
     """
-    _check(options)
+    _check_body(options)
     if reference is None:
         reference = State.create(alpha=0.0873, airspeed=1.0)
     return _freeze(kite, reference, options)
@@ -113,10 +69,8 @@ def freeze(kite: Kite, options: SolverOptions = SolverOptions(wake="body"), refe
 
 @partial(jax.jit, static_argnames=("options",))
 def _freeze(kite: Kite, reference: State, options: SolverOptions) -> FrozenSystem:
-    panels, ref, cp, aic, aic_ac = _vortex_system(kite, reference, options)
-    q_ff = _trefftz_matrix(kite, panels, reference, options)
-    matrices = jnp.concatenate([*aic, *aic_ac, q_ff], axis=0)
-    return FrozenSystem(panels, ref, cp, matrices, reference_inverse(kite, reference, options))
+    v = vortex_system(kite, options)
+    return FrozenSystem(v.panels, v.ref, v.cp, v.matrices, reference_inverse(kite, reference, options))
 
 
 def solve_frozen(
@@ -125,7 +79,7 @@ def solve_frozen(
     """Solve ``kite`` at ``state`` on a vortex system from :func:`freeze` (same kite and
     options). Jitted; works under ``jax.vmap``, ``jax.grad`` and ``jax.jacfwd`` in the
     state. Concrete results are NumPy arrays, as for :func:`awevsm.solve`."""
-    _check(options)
+    _check_body(options)
     return unpack(_solve_frozen_packed(system, kite, state, options))
 
 

@@ -13,6 +13,7 @@ Timed per version, each call at a fresh α, medians after warm-up:
   concrete Result of the working tree is computed on return, and this is the cost of
   reading one field. ``jax.block_until_ready`` would make all 18 of its lazy fields
   (about 60 µs);
+* ``solve, wake x``: the same with ``SolverOptions(wake="body")``, AVL's wake model;
 * ``jacfwd``: ``jax.jit(jax.jacfwd(...))`` of the six coefficients in (α, β, p̂, q̂, r̂);
 * ``frozen``: ``awevsm.solve_frozen`` on a frozen system (wake along x), with a State
   built from NumPy values and CL, CD, CDi_ff read as floats (``bench_peers.py``'s call).
@@ -88,6 +89,11 @@ def calls(mod, n: int):
         np.asarray(r.gamma)  # a ref's jax arrays: waits for the executable; here: one field
         return r
 
+    def solve_x(d):
+        r = mod.solve(kite, state(ALPHA + d), body)
+        np.asarray(r.gamma)
+        return r
+
     def jacfwd(d):
         return jax.block_until_ready(jac(jnp.array([ALPHA + d, 0.0, 0.0, 0.0, 0.0])))
 
@@ -95,7 +101,7 @@ def calls(mod, n: int):
         r = mod.solve_frozen(system, kite, state(ALPHA + d), body)
         return tuple(float(np.asarray(x)) for x in (r.CL, r.CD, r.CDi_ff))
 
-    return {"solve": solve, "jacfwd": jacfwd, "frozen": frozen}
+    return {"solve": solve, "solve, wake x": solve_x, "jacfwd": jacfwd, "frozen": frozen}
 
 
 def main(argv=None) -> int:

@@ -157,3 +157,27 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
     assert _flat.pack((coarse, aero.known_geometry(coarse, opts)))[1] != layout
     # Mixed dtypes are not packed.
     assert _flat.pack((jnp.zeros(3), jnp.zeros(2, dtype=jnp.int32))) is None
+
+
+def test_body_wake_caches_the_whole_vortex_system():
+    """With the wake along x nothing of the vortex system depends on the state: a
+    concrete solve takes it, Trefftz matrix included, from the cache (VortexSystem)
+    and gives the one-pass numbers; the frozen solve shares the same matrices."""
+    kite = wing(panels=10, dihedral_deg=4.0)
+    system = aero.known_geometry(kite, BODY)
+    assert isinstance(system, aero.VortexSystem) and system.matrices.shape == (70, 10)
+    cached = awevsm.solve(kite, STATE, BODY)
+    one_pass = aero.unpack(np.asarray(aero._solve_packed(kite, STATE, BODY)))
+    for a, b in zip(jax.tree_util.tree_leaves(cached), jax.tree_util.tree_leaves(one_pass), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+    assert abs(float(cached.CDi_ff)) > 1e-4 and int(cached.status.iterations) == 3
+    frozen = freeze(kite)
+    np.testing.assert_allclose(frozen.matrices, system.matrices, rtol=0, atol=1e-13)  # jit vs jit
+    # Derivatives with respect to the state through the cached system: as through the
+    # one-pass solve (traced state, so the cache is not used there).
+    # Zero rates, so that the stability-axis α column is the plain ∂/∂α.
+    s = awevsm.State.create(0.09, 0.05, 21.0, 1.2)
+    d_cached = awevsm.stability_derivatives(kite, s, BODY).stability[:, 0]
+    rows = np.array([0, 1, 2, 6, 4, 7])  # CL, CD, CY, Cl_s, Cm, Cn_s in pack's order
+    d_one = jax.jacfwd(lambda a: aero.pack(aero._solve(kite, dataclasses.replace(s, alpha=a), BODY))[rows])(0.09)
+    np.testing.assert_allclose(d_cached, d_one, rtol=1e-10, atol=1e-12)
