@@ -179,5 +179,9 @@ def test_body_wake_caches_the_whole_vortex_system():
     s = awevsm.State.create(0.09, 0.05, 21.0, 1.2)
     d_cached = awevsm.stability_derivatives(kite, s, BODY).stability[:, 0]
     rows = np.array([0, 1, 2, 6, 4, 7])  # CL, CD, CY, Cl_s, Cm, Cn_s in pack's order
-    d_one = jax.jacfwd(lambda a: aero.pack(aero._solve(kite, dataclasses.replace(s, alpha=a), BODY))[rows])(0.09)
+
+    def coefficients(a):
+        return aero.pack(aero._solve(kite, dataclasses.replace(s, alpha=a), BODY))[rows]
+
+    d_one = jax.jacfwd(coefficients)(0.09)
     np.testing.assert_allclose(d_cached, d_one, rtol=1e-10, atol=1e-12)
