@@ -25,8 +25,9 @@ import numpy as np
 __all__ = ["Layout", "pack", "unpack"]
 
 
-def _key(shape) -> tuple[int, ...]:
-    return tuple(shape[1:]) if len(shape) else ()
+def _key(shape, alone: bool, k: int):
+    trailing = tuple(shape[1:]) if len(shape) else ()
+    return (trailing, k) if alone else (trailing, None)
 
 
 def _rows(shape) -> int:
@@ -37,7 +38,8 @@ def _rows(shape) -> int:
 class Layout:
     """Where each leaf of a pytree sits in its buffers: a static argument of ``jit``.
 
-    ``groups`` are the trailing dimensions of each buffer; leaf k is rows
+    ``groups`` are the trailing dimensions of each buffer (and, for a leaf marked
+    ``alone``, its index); leaf k is rows
     ``start[k] : start[k] + rows`` of buffer ``group[k]``. Two layouts are equal when
     their tree structures (aux data included) and leaf shapes are, so kites of one
     structure share one compiled program. The hash is computed once: ``jit`` hashes
@@ -46,12 +48,16 @@ class Layout:
 
     treedef: jax.tree_util.PyTreeDef
     shapes: tuple[tuple[int, ...], ...]
-    groups: tuple[tuple[int, ...], ...] = dataclasses.field(init=False, compare=False)
+    alone: tuple[bool, ...]
+    groups: tuple = dataclasses.field(init=False, compare=False)
+    _keys: tuple = dataclasses.field(init=False, repr=False, compare=False)
     _hash: int = dataclasses.field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "groups", tuple(dict.fromkeys(_key(s) for s in self.shapes)))
-        object.__setattr__(self, "_hash", hash((self.treedef, self.shapes)))
+        keys = tuple(_key(s, a, k) for k, (s, a) in enumerate(zip(self.shapes, self.alone, strict=True)))
+        object.__setattr__(self, "_keys", keys)
+        object.__setattr__(self, "groups", tuple(dict.fromkeys(keys)))
+        object.__setattr__(self, "_hash", hash((self.treedef, self.shapes, self.alone)))
 
     def __hash__(self) -> int:
         return self._hash
@@ -63,6 +69,7 @@ class Layout:
             isinstance(other, Layout)
             and self._hash == other._hash
             and self.shapes == other.shapes
+            and self.alone == other.alone
             and self.treedef == other.treedef
         )
 
@@ -71,24 +78,32 @@ class Layout:
         index = {g: i for i, g in enumerate(self.groups)}
         used = [0] * len(self.groups)
         out = []
-        for s in self.shapes:
-            g, n = index[_key(s)], _rows(s)
+        for s, key in zip(self.shapes, self._keys, strict=True):
+            g, n = index[key], _rows(s)
             out.append((g, used[g], n))
             used[g] += n
         return out
 
 
-def pack(tree) -> tuple[tuple[jax.Array, ...], Layout] | None:
+def pack(tree, alone=lambda path: False) -> tuple[tuple[jax.Array, ...], Layout] | None:
     """``(buffers, layout)`` of ``tree``: its leaves stacked by trailing dimensions,
     in ``tree_flatten`` order. None unless every leaf is a float64 array (a mixed
-    tree would need buffers per dtype; none of awevsm's has one)."""
-    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    tree would need buffers per dtype; none of awevsm's has one).
+
+    ``alone(path)`` (a ``jax.tree_util.keystr`` path) marks leaves that get a buffer
+    of their own. A row block of a buffer is an array XLA has to copy where it needs
+    a buffer of its own: an operand carried through a ``while`` loop, or an output.
+    A whole argument it can use as it is.
+    """
+    flat, treedef = jax.tree_util.tree_flatten_with_path(tree)
+    leaves = [x for _, x in flat]
     if not leaves or any(jnp.result_type(x) != jnp.float64 for x in leaves):
         return None
-    layout = Layout(treedef, tuple(tuple(int(d) for d in np.shape(x)) for x in leaves))
+    shapes = tuple(tuple(int(d) for d in np.shape(x)) for x in leaves)
+    layout = Layout(treedef, shapes, tuple(bool(alone(jax.tree_util.keystr(p))) for p, _ in flat))
     parts = [[] for _ in layout.groups]
     for x, (g, _, n) in zip(leaves, layout.slots(), strict=True):
-        parts[g].append(jnp.reshape(x, (n, *layout.groups[g])))
+        parts[g].append(jnp.reshape(x, (n, *layout.groups[g][0])))
     return tuple(jnp.concatenate(p) for p in parts), layout
 
 

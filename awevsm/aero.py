@@ -526,6 +526,13 @@ def known_geometry(kite: Kite, options: SolverOptions):
     return None if entry is None else entry[0]
 
 
+def _own_buffer(path: str) -> bool:
+    """The panel arrays the Newton loop carries (x̂, ẑ, chord) and the output copies
+    (the aerodynamic centres) keep their own buffers (``awevsm._flat.pack``): four
+    fewer copy kernels per call."""
+    return path.endswith((".x_hat", ".z_hat", ".chord", ".ac"))
+
+
 def _known(kite: Kite, options: SolverOptions):
     """``(geometry, flat)`` of a concrete kite, or None (:func:`known_geometry`).
     ``flat`` is ``(buffers, layout)``: the kite and its geometry as a few buffers
@@ -542,7 +549,7 @@ def _known(kite: Kite, options: SolverOptions):
     arrays = jax.tree_util.tree_leaves(geometry)
     if any(isinstance(x, jax.core.Tracer) for x in arrays):
         return None  # a concrete kite inside someone's jit: the arrays belong to that trace
-    flat = _flat.pack((kite, geometry))
+    flat = _flat.pack((kite, geometry), alone=_own_buffer)
     entry = (geometry, flat)
     nbytes = sum(x.nbytes for x in arrays) + (0 if flat is None else sum(b.nbytes for b in flat[0]))
     _GEOMETRY_CACHE[key] = (kite.spec, leaves, entry, nbytes)

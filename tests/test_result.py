@@ -144,6 +144,14 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
     assert jax.tree_util.tree_structure(back) == jax.tree_util.tree_structure(tree)
     for a, b in zip(jax.tree_util.tree_leaves(back), jax.tree_util.tree_leaves(tree), strict=True):
         np.testing.assert_array_equal(a, b)
+    # Leaves marked alone get their own buffers (the Newton loop's x̂, ẑ and chord).
+    panels = tree[1][0]
+    mine, _ = _flat.pack(tree, alone=aero._own_buffer)
+    assert len(mine) == len(buffers) + 4
+    for name in ("x_hat", "z_hat", "chord", "ac"):
+        assert any(
+            b.shape == getattr(panels, name).shape and np.array_equal(b, getattr(panels, name)) for b in mine
+        )
     # Another span, same structure: an equal layout, so no new program.
     other = wing(panels=10, dihedral_deg=4.0, span=14.0)
     r = awevsm.solve(kite, STATE)
