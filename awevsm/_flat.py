@@ -90,7 +90,8 @@ def pack(tree, alone=lambda path: False) -> tuple[tuple[jax.Array, ...], Layout]
     in ``tree_flatten`` order. None unless every leaf is a float64 array (a mixed
     tree would need buffers per dtype; none of awevsm's has one).
 
-    ``alone(path)`` (a ``jax.tree_util.keystr`` path) marks leaves that get a buffer
+    The leaves must be concrete (they are copied on the host). ``alone(path)`` (a
+    ``jax.tree_util.keystr`` path) marks leaves that get a buffer
     of their own. A row block of a buffer is an array XLA has to copy where it needs
     a buffer of its own: an operand carried through a ``while`` loop, or an output.
     A whole argument it can use as it is.
@@ -101,10 +102,12 @@ def pack(tree, alone=lambda path: False) -> tuple[tuple[jax.Array, ...], Layout]
         return None
     shapes = tuple(tuple(int(d) for d in np.shape(x)) for x in leaves)
     layout = Layout(treedef, shapes, tuple(bool(alone(jax.tree_util.keystr(p))) for p, _ in flat))
+    # On the host, in NumPy: eager jnp reshapes and concatenations would each compile a
+    # small program on first use (0.14 s of a 31-panel kite's first solve).
     parts = [[] for _ in layout.groups]
     for x, (g, _, n) in zip(leaves, layout.slots(), strict=True):
-        parts[g].append(jnp.reshape(x, (n, *layout.groups[g][0])))
-    return tuple(jnp.concatenate(p) for p in parts), layout
+        parts[g].append(np.reshape(np.asarray(x), (n, *layout.groups[g][0])))
+    return tuple(jnp.asarray(np.concatenate(p)) for p in parts), layout
 
 
 def unpack(buffers, layout: Layout):
