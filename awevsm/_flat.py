@@ -107,7 +107,7 @@ def pack(tree, alone=lambda path: False) -> tuple[tuple[jax.Array, ...], Layout]
     parts = [[] for _ in layout.groups]
     for x, (g, _, n) in zip(leaves, layout.slots(), strict=True):
         parts[g].append(np.reshape(np.asarray(x), (n, *layout.groups[g][0])))
-    return tuple(jnp.asarray(np.concatenate(p)) for p in parts), layout
+    return tuple(jax.device_put(np.concatenate(p)) for p in parts), layout
 
 
 def unpack(buffers, layout: Layout):
