@@ -266,6 +266,7 @@ def bench_panels(n, reps, with_ll):
     # keeps its caches warm within a block, as in real use (a call right after another
     # tool's is up to 2× slower: its caches and thread pool are cold).
     t_solve = {t.label: [] for t in tools}
+    t_place = {t.label: [[] for _ in range(BLOCK)] for t in tools}  # by place in the block
     t_jac = {t.label: [] for t in tools}
     t_sweep = {t.label: [] for t in tools}
     slow = {"AeroSandbox LiftingLine"}
@@ -276,7 +277,11 @@ def bench_panels(n, reps, with_ll):
                 continue
             block = 3 if t.label in slow else BLOCK
             alphas = ALPHA_REPORT + 0.01 * (i * BLOCK + np.arange(block) + 1)
-            t_solve[t.label] += [median_time(t.solve, [(a,)]) for a in alphas]
+            times = [median_time(t.solve, [(a,)]) for a in alphas]
+            t_solve[t.label] += times
+            if block == BLOCK:
+                for j, x in enumerate(times):
+                    t_place[t.label][j].append(x)
             t_jac[t.label] += [median_time(t.jacobian, [(a,)]) for a in alphas]
             t_sweep[t.label] += [
                 median_time(t.sweep, [(ALPHAS_DEG + 0.01 * (i + 1) + 1e-3 * j,)]) for j in range(2)
@@ -288,6 +293,7 @@ def bench_panels(n, reps, with_ll):
             sweep=float(np.median(t_sweep[t.label])),
             calls=len(t_solve[t.label]),
             first=t.first,
+            place=[float(np.median(x)) if x else float("nan") for x in t_place[t.label]],
         )
         for t in tools
     }
@@ -508,6 +514,21 @@ def fmt_timing(res):
     return out
 
 
+def fmt_places(res):
+    out = [
+        f"{res['n']} panels:",
+        "",
+        "| tool | " + " | ".join(f"call {j + 1} [ms]" for j in range(BLOCK)) + " |",
+        "|---|" + "---:|" * BLOCK,
+    ]
+    for label in res["labels"]:
+        place = res["times"][label]["place"]
+        if not all(np.isfinite(place)):
+            continue  # AeroSandbox LiftingLine: shorter blocks
+        out.append(f"| {label} | " + " | ".join(f"{x * 1e3:.3f}" for x in place) + " |")
+    return out
+
+
 def fmt_accuracy(res):
     labels = res["labels"]
     ref = "AVL, 8 chordwise"
@@ -600,6 +621,17 @@ def main(argv=None) -> int:
     ]
     for res in results:
         lines += fmt_timing(res) + [""]
+    lines += [
+        "### One solve by its place in the block",
+        "",
+        f"The one-solve times above by the call's place in its block of {BLOCK} (medians over the rounds). "
+        "Each block follows the other tools' blocks and this tool's Jacobians and sweeps, so the first call "
+        "finds cold caches and an idle second thread; a tool's steady time in a loop of calls is the last "
+        "places' (docs/solver.md, Performance).",
+        "",
+    ]
+    for res in results:
+        lines += fmt_places(res) + [""]
     lines += ["## Accuracy: CL and CDi", ""]
     lines += [
         "CDi near field: awevsm CD (flat sections: no profile drag), AVL `CDi`, AeroSandbox CD (LiftingLine: "
