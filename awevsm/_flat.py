@@ -9,9 +9,10 @@ stay the same between calls are therefore concatenated once, and the compiled fu
 takes them apart again with static slices, which XLA fuses into their consumers.
 
 Leaves are grouped by their trailing dimensions and stacked along the first, so each
-leaf is a block of whole rows of its buffer. Slicing rows keeps the consumers' index
-arithmetic that of the original array; a single raveled buffer, whose slices are
-reshaped inside the fused loops, made a 100-panel solve 7 % slower.
+leaf is a block of whole rows of its buffer and the consumers' index arithmetic stays
+that of the original array (a single raveled buffer, whose slices are reshaped inside
+the fused loops, measured 7 % slower at 100 panels in two A/B runs). Leaves that XLA
+would have to copy out of a buffer get one of their own (``alone`` in :func:`pack`).
 """
 
 from __future__ import annotations
@@ -91,8 +92,8 @@ def pack(tree, alone=lambda path: False) -> tuple[tuple[jax.Array, ...], Layout]
     tree would need buffers per dtype; none of awevsm's has one).
 
     The leaves must be concrete (they are copied on the host). ``alone(path)`` (a
-    ``jax.tree_util.keystr`` path) marks leaves that get a buffer
-    of their own. A row block of a buffer is an array XLA has to copy where it needs
+    ``jax.tree_util.keystr`` path) marks leaves that get a buffer of their own. A row
+    block of a buffer is an array XLA has to copy where it needs
     a buffer of its own: an operand carried through a ``while`` loop, or an output.
     A whole argument it can use as it is.
     """
