@@ -72,7 +72,9 @@ def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
 
     first = run()
     entries = sorted(p.name for p in cache.iterdir())
-    assert any(name.startswith("jit__solve_packed-") for name in entries), entries
+    # The concrete solve's program (aero._solve_flat) and the geometry's.
+    assert any(name.startswith("jit__solve_flat-") for name in entries), entries
+    assert any(name.startswith("jit__geometry-") for name in entries), entries
     second = run()
     assert sorted(p.name for p in cache.iterdir()) == entries
     assert second == first
