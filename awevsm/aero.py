@@ -483,7 +483,8 @@ def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None,
 @partial(jax.jit, static_argnames=("options", "layout"))
 def _solve_flat(buffers, state: State, options: SolverOptions, layout, gamma0=None) -> jax.Array:
     """:func:`_solve_packed` on a kite and its cached geometry held as a few buffers
-    (:func:`_known`, ``awevsm._flat``): at 31 panels, 47 arguments become 7."""
+    (:func:`_known`, ``awevsm._flat``): at 31 panels, 41 arrays become 11 buffers (17
+    arguments with the state's six, against 47)."""
     kite, geometry = _flat.unpack(buffers, layout)
     return pack(_solve(kite, state, options, gamma0, geometry))
 
