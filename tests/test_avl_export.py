@@ -134,6 +134,7 @@ def test_elliptic_tails_matches_avl_run_and_awevsm(tmp_path):
 # ------------------------------------------------------------------------- file layout
 
 
+@pytest.mark.slow
 def test_sections_at_panel_edges_of_the_right_half():
     data = builtin_data("megawes")  # 30 + 10 wing/HT panels (mirrored), 6 fin panels
     data.pop("controls")  # (their ends would add sections: test below)
@@ -229,6 +230,7 @@ CONTROL_KITE = {
 
 
 @pytest.mark.parametrize("model", ["polar", "delta_cl"])
+@pytest.mark.slow
 def test_control_lines_match_awevsm_signs_and_gains(tmp_path, model):
     """AVL's control derivatives on the exported file against awevsm's, thin airfoils,
     30 % flaps. With the exported gains a positive AVL variable is a positive awevsm

@@ -256,6 +256,7 @@ def test_console_script_smoke():
     assert res.stdout.strip() == f"awevsm {awevsm.__version__}"
 
 
+@pytest.mark.slow
 def test_sweep_wake_body_uses_awevsm_wake_along_x(capsys):
     # --wake body: the legs along x; the sweep then runs the shared chord iteration,
     # whose points equal single Newton solves with the same wake to ~1e-13.

@@ -15,6 +15,7 @@ def run(capsys, *argv):
     return rc, out, err
 
 
+@pytest.mark.slow
 def test_derivatives_json_uses_avl_names(capsys):
     rc, out, _ = run(
         capsys, "derivatives", "elliptic-ar16-tails", "--alpha", "4", "--airspeed", "30", "--json"
@@ -97,6 +98,7 @@ def test_moments_with_and_without_tail(capsys, tmp_path):
     assert png.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_set_override_changes_dihedral_effect(capsys):
     rc, out, _ = run(
         capsys,

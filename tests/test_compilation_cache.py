@@ -72,9 +72,10 @@ def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
 
     first = run()
     entries = sorted(p.name for p in cache.iterdir())
-    # The concrete solve's program (aero._solve_flat) and the geometry's.
+    # The concrete solve's program (aero._solve_flat). The geometry's program compiles
+    # in about a second, on either side of JAX's 1 s storing threshold depending on the
+    # machine's load, so whether it is stored is not asserted.
     assert any(name.startswith("jit__solve_flat-") for name in entries), entries
-    assert any(name.startswith("jit__geometry-") for name in entries), entries
     second = run()
     assert sorted(p.name for p in cache.iterdir()) == entries
     assert second == first

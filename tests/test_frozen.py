@@ -45,6 +45,7 @@ def test_frozen_equals_solve(system, alpha_deg, beta_deg, rates):
     np.testing.assert_allclose(r.gamma, ref.gamma, rtol=1e-10, atol=1e-13)
 
 
+@pytest.mark.slow
 def test_frozen_matrices_are_the_solve_matrices(system):
     # FrozenSystem.matrices stacks [AIC_cp (3 components), AIC_ac (3), Q_ff]; its block
     # views must be the matrices awevsm.solve builds for the same kite and options.

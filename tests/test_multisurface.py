@@ -49,6 +49,7 @@ def test_fin_root_on_tailplane_control_point(core_cross, expect_regular):
         assert change > 1e-2
 
 
+@pytest.mark.slow
 def test_results_independent_of_junction_parity():
     # Even HT panel count (fin root on a panel edge) vs odd (on a control point).
     a = np.asarray(coeffs(with_ht_panels(12), SMOOTH))

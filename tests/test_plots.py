@@ -21,6 +21,7 @@ def _png(fig, tmp_path, name):
     return p
 
 
+@pytest.mark.slow
 def test_geometry_and_spanwise_figures(tmp_path):
     k = awevsm.load_kite("elliptic-ar16-tails")
     fig = plots.geometry_figure(k)

@@ -113,6 +113,7 @@ def test_interpolation_is_c1_in_alpha_and_delta(naca2412, coef):
         assert np.max(np.abs(np.asarray(ld - rd))) < 1e-5 * scale
 
 
+@pytest.mark.slow
 def test_delta_extrapolation_is_linear_and_not_clamped(naca2412):
     t, ps = naca2412
     f = _fn(ps, 0)
@@ -266,6 +267,7 @@ def test_parse_kite_accepts_python_airfoils():
 # ------------------------------------------------------------------ spanwise blending
 
 
+@pytest.mark.slow
 def test_spanwise_blending_between_sections():
     # A mirrored explicit wing, NACA 2412 at the root, NACA 0012 at the tip.
     k = awevsm.parse_kite(

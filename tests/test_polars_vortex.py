@@ -23,6 +23,7 @@ def test_table_points_reproduced_exactly(naca2412):
     np.testing.assert_allclose(np.asarray(cm), t.cm, rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_interpolation_is_c1(naca2412):
     # The derivative is continuous across every node (and across the table ends into
     # the flat-plate extension, and at ±180°): one-sided AD slopes agree.

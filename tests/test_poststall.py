@@ -49,6 +49,7 @@ def test_every_point_converged_or_flagged(ar8, sweeps):
         assert np.all(sw.converged), list(zip(np.rad2deg(sw.alpha), sw.start, strict=True))
 
 
+@pytest.mark.slow
 def test_fold_is_flagged_not_silently_wrong(ar8, sweeps):
     # Warm-starting 25° from the attached-type solution at 24° finds no root (the branch
     # folds between 24° and 25°): the solve says so instead of returning a wrong Γ.

@@ -10,6 +10,7 @@ import pickle
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from conftest import wing
 
 import awevsm
@@ -70,6 +71,7 @@ def test_traced_result_under_vmap_equals_concrete_solves():
         assert int(batch.iterations[i]) == int(one.iterations) and bool(batch.converged[i])
 
 
+@pytest.mark.slow
 def test_gradient_through_the_packed_result_matches_finite_differences():
     def cl(alpha):
         return awevsm.solve(KITE, dataclasses.replace(STATE, alpha=alpha)).CL
@@ -80,6 +82,7 @@ def test_gradient_through_the_packed_result_matches_finite_differences():
     assert abs(float(g) / fd - 1.0) < 1e-6
 
 
+@pytest.mark.slow
 def test_frozen_result_is_numpy_and_equals_solve():
     system = freeze(KITE, BODY)
     r = solve_frozen(system, KITE, STATE, BODY)
@@ -167,6 +170,7 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
     assert _flat.pack((jnp.zeros(3), jnp.zeros(2, dtype=jnp.int32))) is None
 
 
+@pytest.mark.slow
 def test_body_wake_caches_the_whole_vortex_system():
     """With the wake along x nothing of the vortex system depends on the state: a
     concrete solve takes it, Trefftz matrix included, from the cache (VortexSystem)

@@ -173,6 +173,7 @@ def test_chord_sweep_equals_newton_through_stall():
     assert np.all(np.asarray(raw.status.residual)[~conv] > BODY.tol)
 
 
+@pytest.mark.slow
 def test_chord_sweep_is_chunk_independent_and_matches_solve(states):
     whole = awevsm.sweep(KITE, states, BODY)  # "auto": chord (wake along x, no params)
     chunked = awevsm.sweep(KITE, states, BODY, chunk=3)
@@ -200,6 +201,7 @@ def test_sweep_method_is_checked(states):
         awevsm.sweep(KITE, states, BODY, params={"wing.span": 8.0}, method="chord")
 
 
+@pytest.mark.slow
 def test_warm_start_follows_the_branch_through_stall():
     # The AR 8 NACA 2412 wing of test_poststall: continuation from attached flow, and
     # a restart from Γ = 0 at 25° where the warm start finds no root (the branch folds).
