@@ -19,6 +19,7 @@ import numpy as np
 
 from . import _flat, vortex
 from . import polars as _polars
+from . import wake as _wake
 from ._math import atan2, cross3, dot3
 from .errors import InputError
 from .geometry import (
@@ -308,6 +309,80 @@ def _induction(
     return tuple(a[:n] for a in aic), tuple(a[n:] for a in aic)
 
 
+def _self_term(aic, panels: Panels):
+    """The VSM self-term added to the control points' matrix: the 2-D polar already
+    holds the bound vortex's own 2-D downwash at 3/4 c."""
+    self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
+    # jnp.eye, not a NumPy constant: XLA fuses the iota into the sums (and their
+    # jacfwd tangents); an (N, N) literal measured 14 % slower jacfwd at 200 panels.
+    eye = jnp.eye(panels.n)
+    return tuple(a + eye * self_2d[:, k][:, None] for k, a in enumerate(aic))
+
+
+@dataclasses.dataclass(frozen=True)
+class _PointsWake:
+    """``wake.WakeProvider`` of the one-pass kernel: ``f = (points, panels)``."""
+
+    left: tuple
+    n_edges: int
+    core: float
+    filaments: int
+    core_cross: float
+    point_surface: tuple
+    edge_surface: tuple
+
+    def origins(self, f):
+        points, panels = f
+        return vortex.semi_origins(
+            points, panels, self.core, self.filaments, np.asarray(self.point_surface),
+            np.asarray(self.edge_surface), self.core_cross,
+        )  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class _FixedWake:
+    """``wake.WakeProvider`` of the cached parts (``vortex.induction_fixed``):
+    ``f`` is ``(r, u, d2_edge)`` at the rows of one set of points."""
+
+    left: tuple
+    n_edges: int
+
+    def origins(self, f):
+        return f
+
+
+def _fixed_origins(fixed, rows: slice):
+    _, (r, u), d2 = fixed
+    return tuple(x[rows] for x in r), tuple(x[rows] for x in u), d2 if d2.shape[0] == 1 else d2[rows]
+
+
+def _wakes(kite: Kite, panels: Panels, state: State, options: SolverOptions, cp, fixed=None):
+    """``(wake_cp, wake_ac)``: the :class:`awevsm.wake.Wake` of the control points and
+    of the aerodynamic centres with the wake along V∞; ``(None, None)`` with the wake
+    along x, where nothing depends on the state."""
+    if options.wake == "body":
+        return None, None
+    spec = kite.spec
+    left = tuple(int(i) for i in edge_left(spec))
+    n_edges = panels.edges.shape[0]
+    w = _wake_dir(state, options)
+    n = panels.n
+    if options.model == "LLT":  # the control points are the aerodynamic centres
+        points = ((slice(0, n), cp),)
+    else:
+        points = ((slice(0, n), cp), (slice(n, 2 * n), panels.ac))
+    if fixed is not None:
+        out = [_wake.Wake(_FixedWake(left, n_edges), _fixed_origins(fixed, rows), w) for rows, _ in points]
+    else:
+        surf = tuple(int(i) for i in panel_surface(spec))
+        provider = _PointsWake(
+            left, n_edges, options.core, options.filaments, options.core_cross, surf,
+            tuple(int(i) for i in edge_surface(spec)),
+        )  # fmt: skip
+        out = [_wake.Wake(provider, (p, panels), w) for _, p in points]
+    return out[0], out[-1]
+
+
 def _wake_dir(state: State, options: SolverOptions):
     if options.wake == "body":
         return jnp.array([1.0, 0.0, 0.0])
@@ -408,8 +483,14 @@ def prepare_theta(kite: Kite, state: State, options: SolverOptions, panels: Pane
 
 
 def _prepare(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True, fixed=None):
+    """``(panels, ref, theta, aic_ac, wake_ac)``; with the wake along V∞, ``theta["wake"]``
+    and ``wake_ac`` carry the matrices' dependence on the wake direction (:func:`_wakes`)."""
     panels, ref, cp, aic, aic_ac = _vortex_system(kite, state, options, panels, with_ac, fixed)
-    return panels, ref, _point_theta(kite, state, panels, ref, cp, aic), aic_ac
+    theta = _point_theta(kite, state, panels, ref, cp, aic)
+    wake_cp, wake_ac = _wakes(kite, panels, state, options, cp, fixed)
+    if wake_cp is not None:
+        theta["wake"] = wake_cp
+    return panels, ref, theta, aic_ac, wake_ac
 
 
 def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None, with_ac=True, fixed=None):
@@ -421,12 +502,7 @@ def _vortex_system(kite: Kite, state: State, options: SolverOptions, panels=None
     cp = panels.control_points(options.model)
     aic, aic_ac = _induction(kite, panels, state, options, cp, with_ac, fixed)
     if options.model == "VSM":
-        # The 2-D polar already holds the bound vortex's own 2-D downwash at 3/4 c.
-        self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
-        # jnp.eye, not a NumPy constant: XLA fuses the iota into the sums (and their
-        # jacfwd tangents); an (N, N) literal measured 14 % slower jacfwd at 200 panels.
-        eye = jnp.eye(panels.n)
-        aic = tuple(a + eye * self_2d[:, k][:, None] for k, a in enumerate(aic))
+        aic = _self_term(aic, panels)
     return panels, ref, cp, aic, aic_ac
 
 
@@ -456,10 +532,10 @@ def _solve(kite: Kite, state: State, options: SolverOptions, gamma0=None, geomet
     if isinstance(geometry, VortexSystem):
         return _solve_on(geometry, kite, state, options, gamma0)
     panels, fixed = (None, None) if geometry is None else geometry
-    panels, ref, theta, aic_ac = _prepare(kite, state, options, panels, fixed=fixed)
+    panels, ref, theta, aic_ac, wake_ac = _prepare(kite, state, options, panels, fixed=fixed)
     static = _static(kite, options)
     gamma, status = solve_gamma(static, theta, gamma0)
-    return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status)
+    return _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, wake_ac=wake_ac)
 
 
 def _solve_on(system: VortexSystem, kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Result:
@@ -562,15 +638,23 @@ def _known(kite: Kite, options: SolverOptions):
     return entry
 
 
-def _loads(kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None) -> Result:
+def _loads(
+    kite, state, options, static, panels, ref, theta, aic_ac, gamma, status, stacked=None, wake_ac=None
+) -> Result:
     """Section and total loads, coefficients and the far-field drag from a solved Γ.
 
     ``stacked`` (7N, N): the induction matrices at the control points and at the
     aerodynamic centres and the Trefftz drag matrix in one block
-    (:attr:`VortexSystem.matrices`), for one product instead of seven.
+    (:attr:`VortexSystem.matrices`), for one product instead of seven. ``wake_ac`` and
+    ``theta["wake"]``: see :func:`_prepare`.
     """
     if stacked is None:
-        w_cp, w_ac, q_gamma = induced(theta["aic"], gamma), induced(aic_ac, gamma), None
+        wake_cp = theta.get("wake")
+        w_cp = (
+            induced(theta["aic"], gamma) if wake_cp is None else _wake.induced(wake_cp, theta["aic"], gamma)
+        )
+        w_ac = induced(aic_ac, gamma) if wake_ac is None else _wake.induced(wake_ac, aic_ac, gamma)
+        q_gamma = None
     else:
         n = gamma.shape[0]
         w = stacked @ gamma
@@ -620,7 +704,7 @@ def reference_inverse(kite: Kite, state: State, options: SolverOptions):
 
     :func:`solve_shared` preconditions every point of a batch with it.
     """
-    panels, ref, theta, _ = _prepare(kite, state, options, with_ac=False)
+    panels, ref, theta, _, _ = _prepare(kite, state, options, with_ac=False)
     static = _static(kite, options)
     gamma, _ = solve_gamma(static, theta)
     return jnp.linalg.inv(jacobian(static, jax.lax.stop_gradient(gamma), theta))

@@ -33,6 +33,7 @@ import jax.scipy.linalg as jsl
 import numpy as np
 
 from . import polars as _polars
+from . import wake as _wake
 from ._math import atan2, dot3
 from .errors import InputError
 
@@ -157,7 +158,12 @@ def induced(aic, gamma):
 
 
 def _velocity(gamma, theta):
-    return theta["v_cp"] + induced(theta["aic"], gamma)
+    # With the wake along V∞, theta["wake"] carries the AIC's dependence on the wake
+    # direction so that derivatives do not form ∂AIC/∂ŵ (awevsm.wake).
+    wake = theta.get("wake")
+    if wake is None:
+        return theta["v_cp"] + induced(theta["aic"], gamma)
+    return theta["v_cp"] + _wake.induced(wake, theta["aic"], gamma)
 
 
 def residual(static: _Static, gamma, theta):
@@ -341,15 +347,21 @@ def _root(static: _Static, theta, gamma0, known):
     return _newton_unless_converged(static, theta, gamma0, known)
 
 
-@_root.defjvp
 def _root_jvp(static, primals, tangents):
     theta, gamma0, known = primals
     dtheta = tangents[0]
     gamma, aux = _root(static, theta, gamma0, known)
-    _, dF = jax.jvp(lambda th: residual(static, gamma, th), (theta,), (dtheta,))
+    # Symbolic zeros: the entries of theta that do not move (the geometry, in a
+    # derivative with respect to the state) are held constant in ∂F/∂θ·dθ.
+    dF = _wake.jvp_nonzero(lambda th: residual(static, gamma, th), theta, dtheta)
+    if dF is None:
+        return (gamma, aux), (jnp.zeros_like(gamma), jnp.zeros_like(aux))
     lu = _lu_factor(static.options, jacobian(static, gamma, theta))
     dgamma = -_lu_solve(static.options, lu, dF)
     return (gamma, aux), (dgamma, jnp.zeros_like(aux))
+
+
+_root.defjvp(_root_jvp, symbolic_zeros=True)
 
 
 #: Entries of the Γ problem that differ between operating points on one vortex system.

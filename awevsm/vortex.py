@@ -40,6 +40,7 @@ __all__ = [
     "induction_components",
     "induction_fixed",
     "induction_from_fixed",
+    "semi_origins",
     "induction_matrix",
     "induced_velocity",
 ]
@@ -195,26 +196,14 @@ def _parts(
         raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
     # Squared cores; the kernels only need δ².
     d2_bound = ((core * panels.chord) ** 2)[None, :]
-    d2_edge = ((core * panels.edge_chord) ** 2)[None, :]
     if point_surface is not None and core_cross > 0.0:
-        ps = np.asarray(point_surface)[:, None]
-        cross_b = jnp.asarray(ps != np.asarray(panel_surface)[None, :])
-        cross_e = jnp.asarray(ps != np.asarray(edge_surface)[None, :])
+        cross_b = jnp.asarray(np.asarray(point_surface)[:, None] != np.asarray(panel_surface)[None, :])
         d2_bound = d2_bound + jnp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0)
-        d2_edge = d2_edge + jnp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0)
+    d2_edge = _edge_core2(panels, core, point_surface, edge_surface, core_cross)
     left = np.asarray(left)
     # Point-to-edge vectors and their unit vectors are computed once per (point, edge)
-    # and shared by the bound vortices (A, B are edges) and the trailing legs; one
-    # reciprocal norm instead of three divisions.
-    px, py, pz = _split(points, 1)
-
-    def unit(e):
-        ex, ey, ez = _split(e, 0)
-        r = (px - ex, py - ey, pz - ez)
-        inv = 1.0 / jnp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + _EPS2)
-        return r, (r[0] * inv, r[1] * inv, r[2] * inv)
-
-    r, u = unit(panels.edges)
+    # and shared by the bound vortices (A, B are edges) and the trailing legs.
+    r, u = _to_points(points, panels.edges)
     gl, gr = _edge_sides(left)
     r0 = tuple((panels.B - panels.A)[None, :, i] for i in range(3))
     bound = _seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
@@ -224,9 +213,46 @@ def _parts(
         bound = tuple(keep * x for x in bound)
     if filaments == 3:
         return bound, (r, u), None, d2_edge
-    rt, ut = unit(panels.edges_te)
+    rt, ut = _to_points(points, panels.edges_te)
     leg0 = tuple((panels.edges_te - panels.edges)[None, :, i] for i in range(3))
     return bound, (rt, ut), _seg(r, u, rt, ut, leg0, d2_edge), d2_edge
+
+
+def _edge_core2(panels, core, point_surface, edge_surface, core_cross):
+    """Squared cores of the trailing filaments, (1, E), or (M, E) with cross cores."""
+    d2_edge = ((core * panels.edge_chord) ** 2)[None, :]
+    if point_surface is not None and core_cross > 0.0:
+        cross_e = jnp.asarray(np.asarray(point_surface)[:, None] != np.asarray(edge_surface)[None, :])
+        d2_edge = d2_edge + jnp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0)
+    return d2_edge
+
+
+def _to_points(points, ends):
+    """Vectors from ``ends`` (E, 3) to ``points`` (M, 3) and their unit vectors,
+    3-tuples of (M, E); one reciprocal norm instead of three divisions."""
+    px, py, pz = _split(points, 1)
+    ex, ey, ez = _split(ends, 0)
+    r = (px - ex, py - ey, pz - ez)
+    inv = 1.0 / jnp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + _EPS2)
+    return r, (r[0] * inv, r[1] * inv, r[2] * inv)
+
+
+def semi_origins(
+    points,
+    panels: Panels,
+    core: float,
+    filaments: int,
+    point_surface: np.ndarray | None = None,
+    edge_surface: np.ndarray | None = None,
+    core_cross: float = 0.0,
+):
+    """``(r, u, d2_edge)`` of the semi-infinite filaments seen from ``points``: the
+    vectors from their origins (the trailing edge, or the edges for 3 filaments) and
+    their unit vectors, 3-tuples of (M, E), and their squared cores, as
+    :func:`induction_fixed` holds them (``origin`` and ``d2_edge``)."""
+    ends = panels.edges if filaments == 3 else panels.edges_te
+    r, u = _to_points(points, ends)
+    return r, u, _edge_core2(panels, core, point_surface, edge_surface, core_cross)
 
 
 def induction_from_fixed(fixed, wake_dir, left: np.ndarray):
@@ -263,6 +289,35 @@ def _semi(r1, u1, d, d2):
         / jnp.sqrt(c2 * c2 + d2 * d2 + _EPS2 * _EPS2)
     )
     return cx * k, cy * k, cz * k
+
+
+def semi_turn(r1, u1, d, frame, d2, g):
+    """(2, M, 3): Σ_e g_e ∂S_e/∂d·e_k, the change of the velocity of the semi-infinite
+    filaments along d (3,) with strengths g (E,) when d turns along e_k = ``frame[k]``.
+
+    ``r1, u1`` (3-tuples of (M, E)) and ``d2`` as :func:`_semi` takes them. With
+    c = d × r, Q = |c|⁴ + δ⁴ and k = (1 + d·u)/(4π √Q), S = k c and
+
+        ∂S·e = k (e × r) + c [(e·u)/(4π √Q) − 2 k |c|² (c·(e × r)) / Q].
+    """
+    cx = d[1] * r1[2] - d[2] * r1[1]
+    cy = d[2] * r1[0] - d[0] * r1[2]
+    cz = d[0] * r1[1] - d[1] * r1[0]
+    c2 = cx * cx + cy * cy + cz * cz
+    q = c2 * c2 + d2 * d2 + _EPS2 * _EPS2
+    inv_sq = _INV_FOUR_PI / jnp.sqrt(q)
+    k = (1.0 + d[0] * u1[0] + d[1] * u1[1] + d[2] * u1[2]) * inv_sq
+    parts = []
+    for e in (frame[0], frame[1]):
+        ex = e[1] * r1[2] - e[2] * r1[1]
+        ey = e[2] * r1[0] - e[0] * r1[2]
+        ez = e[0] * r1[1] - e[1] * r1[0]
+        dk = (e[0] * u1[0] + e[1] * u1[1] + e[2] * u1[2]) * inv_sq - 2.0 * k * c2 * (
+            cx * ex + cy * ey + cz * ez
+        ) / q
+        parts += [k * ex + dk * cx, k * ey + dk * cy, k * ez + dk * cz]
+    # Six (M, E) terms from one loop that shares the kernel's factors, then products.
+    return jnp.stack([t @ g for t in parts], axis=-1).reshape(parts[0].shape[0], 2, 3).transpose(1, 0, 2)
 
 
 def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: int, left: np.ndarray, **kw):
