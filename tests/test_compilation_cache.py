@@ -61,7 +61,10 @@ def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
     """Two `awevsm solve` processes: the first stores the compiled solve, the second
     finds it (stores nothing new) and prints the same numbers, bit for bit."""
     cache = tmp_path / "cache"
-    env = {**os.environ, "AWEVSM_CACHE_DIR": str(cache)}
+    # Every program is stored, whatever its compile time: with JAX's default 1 s
+    # threshold, a program that compiles in about 1 s is stored in one run and not the
+    # other, depending on the machine's load.
+    env = {**os.environ, "AWEVSM_CACHE_DIR": str(cache), "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
     env.pop("JAX_COMPILATION_CACHE_DIR", None)
     cmd = [sys.executable, "-m", "awevsm.cli", "solve", "rectangular-ar10", "--alpha", "5", "--json"]
 
@@ -72,10 +75,9 @@ def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
 
     first = run()
     entries = sorted(p.name for p in cache.iterdir())
-    # The concrete solve's program (aero._solve_flat). The geometry's program compiles
-    # in about a second, on either side of JAX's 1 s storing threshold depending on the
-    # machine's load, so whether it is stored is not asserted.
+    # The concrete solve's program (aero._solve_flat) and the geometry's.
     assert any(name.startswith("jit__solve_flat-") for name in entries), entries
+    assert any(name.startswith("jit__geometry-") for name in entries), entries
     second = run()
     assert sorted(p.name for p in cache.iterdir()) == entries
     assert second == first
