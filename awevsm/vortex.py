@@ -370,11 +370,18 @@ def trefftz_drag(
     here ``Q Γ = K g`` with the shed strengths ``g`` (E,), without forming Q.
     """
     k = _trefftz_edge_kernel(panels, wake_dir, core, edge_surface, panel_surface, core_cross)
+    shed = shed_matrix(left, k.shape[1])
+    return -0.5 * jnp.sum(gamma * (k @ (jnp.asarray(shed) @ gamma)))
+
+
+def shed_matrix(left, n_edges: int) -> np.ndarray:
+    """Static (E, N) L with ``g = L Γ`` the strengths shed at the edges: horseshoe i
+    adds +Γ_i at its right edge and −Γ_i at its left (:func:`induction_components`)."""
     left = np.asarray(left)
-    shed = np.zeros((k.shape[1], left.size))  # g = L Γ: a static ±1 matrix
+    shed = np.zeros((n_edges, left.size))
     shed[left, np.arange(left.size)] -= 1.0
     shed[left + 1, np.arange(left.size)] += 1.0
-    return -0.5 * jnp.sum(gamma * (k @ (jnp.asarray(shed) @ gamma)))
+    return shed
 
 
 def trefftz_matrix(

@@ -32,7 +32,6 @@ from typing import Any, Protocol
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax.custom_derivatives import SymbolicZero
 
 from . import vortex
@@ -122,21 +121,11 @@ def normal_frame(w_hat):
     return jnp.stack([e1, e2])
 
 
-def shed_matrix(left, n_edges: int) -> np.ndarray:
-    """Static (E, N) L with ``g = L Γ`` the strengths shed at the edges: horseshoe i
-    adds +Γ_i at its right edge and −Γ_i at its left (``vortex.induction_components``)."""
-    left = np.asarray(left)
-    shed = np.zeros((n_edges, left.size))
-    shed[left, np.arange(left.size)] -= 1.0
-    shed[left + 1, np.arange(left.size)] += 1.0
-    return shed
-
-
 def _wake_term(wake: Wake, w_hat, norm, gamma, dw):
     """∂_w(AIC Γ)·dw (M, 3), from the two directional derivatives normal to ŵ."""
     provider = wake.provider
     r, u, d2 = provider.origins(wake.f)
-    g = jnp.asarray(shed_matrix(provider.left, provider.n_edges)) @ gamma
+    g = jnp.asarray(vortex.shed_matrix(provider.left, provider.n_edges)) @ gamma
 
     frame = normal_frame(w_hat)
     along = vortex.semi_turn(r, u, w_hat, frame, d2, g)  # (2, M, 3)
