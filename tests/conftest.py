@@ -6,6 +6,17 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # The CLI turns on JAX's persistent compilation cache; tests that call it (in process or
 # as subprocesses) must not write to the user's ~/.cache, nor depend on what is there.
 os.environ["AWEVSM_CACHE_DIR"] = "off"
+# The suite is compile-bound: most of its time is XLA compiling hundreds of small
+# programs, once each. LLVM's optimisation level 0 for XLA:CPU's generated code
+# compiles them about 30 % faster. XLA does not use fast-math at any level; roundings
+# differ where instructions are contracted into FMAs differently (measured ≤ 1e-14
+# relative in Γ, CL, CD and the (α, β) Jacobian of elliptic-ar16), far below every
+# tolerance here. Performance is measured by benchmarks/ at
+# XLA's defaults, and `awevsm validate` (run by CI before the tests) checks the
+# published numbers at XLA's defaults too. AWEVSM_TEST_XLA_DEFAULTS=1 tests at them.
+TEST_XLA_FLAG = "--xla_backend_optimization_level=0"
+if not os.environ.get("AWEVSM_TEST_XLA_DEFAULTS") and TEST_XLA_FLAG not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAG}".strip()
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

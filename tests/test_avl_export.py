@@ -174,6 +174,7 @@ def test_thin_airfoils_have_no_airfoil_line_and_odd_counts_get_a_root_section():
     assert chord[0] == pytest.approx(16 / (4 * np.pi)) and 0 < chord[-1] < 2e-3  # elliptic tip: 1e-3 c_root
 
 
+@pytest.mark.slow  # ~9 s; test_rectangular_ar10_matches_avl_run_and_awevsm stays fast
 def test_explicit_surface_exports_like_the_parametric_one(tmp_path):
     param = {"name": "wing", "planform": "tapered", "span": 8.0, "root_chord": 1.2, "tip_chord": 0.6,
              "twist_deg": -3.0, "panels": 12}  # fmt: skip

@@ -102,6 +102,7 @@ def test_delta_cl_model_adds_to_section_cl(kite):
     np.testing.assert_allclose(np.asarray(r.cl - cl0), control_matrix(kite.spec) @ np.asarray(u), atol=1e-13)
 
 
+@pytest.mark.slow  # ~8 s; delta polars stay fast in tests/test_polar_readers.py
 def test_polar_model_feeds_delta_polars(kite):
     d = np.deg2rad(8.0)
     r = awevsm.solve(kite, awevsm.State.create(ALPHA, airspeed=V, controls=[0.0, 0.0, 0.0, d]))

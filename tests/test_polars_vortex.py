@@ -140,7 +140,7 @@ def test_induction_matrix_matches_direct_sum():
         np.testing.assert_allclose(np.asarray(aic[0, i]), direct, rtol=1e-12, atol=1e-15)
 
 
-@pytest.mark.parametrize("filaments", [3, 5])
+@pytest.mark.parametrize("filaments", [pytest.param(3, marks=pytest.mark.slow), 5])  # 3: ~9 s
 def test_fixed_parts_plus_semi_infinite_filaments_equal_the_one_pass_matrix(filaments):
     # awevsm.solve caches induction_fixed per concrete kite and adds the filaments along
     # V∞ per call; the sum must be the one-pass matrix, with cross-surface cores and

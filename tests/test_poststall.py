@@ -112,6 +112,7 @@ def long_wing():
 LONG_ALPHAS = np.deg2rad([4.0, 12.0, 16.0, 18.25, 20.0, 22.0, 25.0])
 
 
+@pytest.mark.slow  # ~11 s; the fast 2-D limit is tests/test_physics.py
 def test_2d_limit_with_real_polars_through_stall(long_wing):
     """AR 1000: mid-span c_l is the 2-D polar, stall included, within 0.2 % (measured
     ≤ 0.11 %). The total CL differs from the 2-D c_l(α) by the finite-span induced

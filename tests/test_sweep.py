@@ -303,9 +303,11 @@ _MULTIHOST_SCRIPT = textwrap.dedent(
 
 
 def _popen(code: str, xla_flags: str | None):
+    # The parent's flags without a device count (conftest's test flag among them).
+    inherited = [f for f in os.environ.get("XLA_FLAGS", "").split() if "device_count" not in f]
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    if xla_flags:
-        env["XLA_FLAGS"] = xla_flags
+    if inherited or xla_flags:
+        env["XLA_FLAGS"] = " ".join([*inherited, *([xla_flags] if xla_flags else [])])
     return subprocess.Popen(
         [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
