@@ -315,8 +315,8 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
         return _prepare(kite, s, o)
 
     def p3(kite, s):
-        panels, ref, theta, aic_ac = _prepare(kite, s, o)
-        return solve_gamma(static, theta), aic_ac
+        panels, ref, theta, aic_ac, wake_ac = _prepare(kite, s, o)
+        return solve_gamma(static, theta), aic_ac, wake_ac
 
     def p5(kite, s):
         return solve_fn(kite, s)
