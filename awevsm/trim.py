@@ -36,19 +36,17 @@ circle axis. ``gravity=False`` is the thesis' form: no gravity, no mean elevatio
 wind blows along the circle axis). ``gravity=True`` keeps gravity, the elevation β_e
 and the azimuth φ (a quasi-steady snapshot at that point of the circle).
 
-**Solver.** jaxopt's Levenberg–Marquardt with the Jacobian from ``jax.jacfwd``
-through the VSM (``materialize_jac=True``, LU), on unknowns scaled by the initial
-guess, until the scaled residual ‖r‖∞ ≤ ``tol``. The root is wrapped in
-``jax.lax.custom_root`` with an exact LU tangent solve, so trim sensitivities come from
-the implicit function theorem in forward (``jax.jacfwd``) and reverse (``jax.grad``)
-mode. jaxopt is imported only inside the functions (it warns at import).
+**Solver.** Levenberg–Marquardt (:func:`levenberg_marquardt`, jaxopt's algorithm
+with one residual-and-Jacobian evaluation per iteration) with the Jacobian from
+``jax.jacfwd`` through the VSM, on unknowns scaled by the initial guess, until the
+scaled residual ‖r‖∞ ≤ ``tol``. The root is wrapped in ``jax.lax.custom_root`` with an
+exact LU tangent solve, so trim sensitivities come from the implicit function theorem
+in forward (``jax.jacfwd``) and reverse (``jax.grad``) mode.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
-import warnings
 from functools import partial
 
 import jax
@@ -88,15 +86,6 @@ UNKNOWNS = ("U0", "R0", "eps_t", "elevator", "aileron", "rudder")
 
 G0 = 9.80665
 _D = jnp.array([-1.0, 1.0, -1.0])  # geometry axes K ↔ body axes B (diagonal)
-
-
-def _jaxopt():
-    """Import jaxopt with its import-time DeprecationWarning silenced (here only)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        warnings.simplefilter("ignore", FutureWarning)
-        import jaxopt
-    return jaxopt
 
 
 # --------------------------------------------------------------------- inputs
@@ -521,45 +510,85 @@ _guess_jit = jax.jit(_guess, static_argnames=("options",))
 # --------------------------------------------------------------------- solve
 
 
-@functools.cache
-def _lm_class():
-    return _jaxopt().LevenbergMarquardt
-
-
 def _scale(x0):
     s = jnp.abs(x0)
     floor = jnp.array([1.0, 1.0, 1e-6, 0.1, 0.1, 0.1])
     return jax.lax.stop_gradient(jnp.maximum(s, floor).at[3:].set(0.1))
 
 
+#: Levenberg–Marquardt's initial damping μ₀ = τ · max diag(JᵀJ): small, so that near
+#: the root the step is Gauss–Newton's and converges quadratically.
+_LM_TAU = 1e-8
+_LM_FACTOR_MAX = 2.0**32
+
+
+def levenberg_marquardt(fun, z0, max_iter: int, tol: float):
+    """Solve ``fun(z) = 0`` (n residuals, n unknowns) by Levenberg–Marquardt.
+
+    Madsen & Nielsen's damping update (Introduction to Optimization and Data Fitting,
+    2010, §6.2, as jaxopt's ``LevenbergMarquardt`` does it): the step δ solves
+    (JᵀJ + μI) δ = −Jᵀr by LU; with the gain ratio ρ = (‖r‖² − ‖r(z+δ)‖²) /
+    (δᵀ(μδ − Jᵀr)) a step with ρ > 0 is taken and μ ← μ max(1/3, 1 − (2ρ − 1)³),
+    ν ← 2; otherwise μ ← μν, ν ← 2ν.
+
+    Every iteration evaluates r and J = ∂r/∂z (``jax.jacfwd``, whose primal is r) once,
+    at the trial point, the first at ``z0``; the trial is then kept or dropped. So the
+    compiled program holds one copy of ``fun`` and its Jacobian (jaxopt's init and
+    update hold two of each and a third residual). It stops when ‖r‖∞ ≤ ``tol`` at the
+    kept point, or after ``max_iter`` steps.
+
+    Returns ``(z, [‖r‖∞, steps])`` (floats).
+    """
+    n = z0.shape[0]
+
+    def r_and_r(y):
+        r = fun(y)
+        return r, r
+
+    rj = jax.jacfwd(r_and_r, has_aux=True)  # (J, r) from one trace of fun
+
+    def cond(c):
+        z, r, _, _, _, _, k = c
+        return (k <= max_iter) & ((k == 0) | (jnp.max(jnp.abs(r)) > tol))
+
+    def body(c):
+        z, r, J, mu, nu, trial, k = c
+        Jt, rt = rj(trial)
+        g = J.T @ r
+        step = trial - z
+        gain = 0.5 * (jnp.sum(r * r) - jnp.sum(rt * rt)) / (0.5 * step @ (mu * step - g))
+        first = k == 0
+        keep = first | (jnp.isfinite(gain) & (gain > 0.0) & jnp.all(jnp.isfinite(rt)))
+        z, r, J = (jnp.where(keep, new, old) for new, old in ((trial, z), (rt, r), (Jt, J)))
+        jtj = J.T @ J
+        mu = jnp.where(
+            first,
+            _LM_TAU * jnp.max(jnp.diag(jtj)),
+            jnp.where(
+                keep,
+                mu * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
+                jnp.minimum(mu * nu, _LM_FACTOR_MAX),
+            ),
+        )
+        nu = jnp.where(keep, 2.0, jnp.minimum(2.0 * nu, _LM_FACTOR_MAX))
+        trial = z - jnp.linalg.solve(jtj + mu * jnp.eye(n), J.T @ r)
+        return z, r, J, mu, nu, trial, k + 1
+
+    zeros = jnp.zeros(n)
+    init = (z0, zeros, jnp.zeros((n, n)), jnp.asarray(0.0), jnp.asarray(2.0), z0, jnp.asarray(0))
+    z, r, _, _, _, _, k = jax.lax.while_loop(cond, body, init)
+    return z, jnp.stack([jnp.max(jnp.abs(r)), (k - 1).astype(float)])
+
+
 def _root(kite, conditions, options, x0):
-    """Solve r(x) = 0 with jaxopt LM inside ``jax.lax.custom_root``."""
-    LM = _lm_class()
+    """Solve r(x) = 0 by :func:`levenberg_marquardt` inside ``jax.lax.custom_root``."""
     s = _scale(x0)
 
     def f(z):
         return trim_residual(kite, conditions, z * s, options)
 
     def solve(fun, z0):
-        lm = LM(
-            residual_fun=fun, maxiter=options.max_iter, tol=options.tol, solver="lu",
-            materialize_jac=True, implicit_diff=False, unroll=False, jit=True,
-            damping_parameter=1e-8,
-        )  # fmt: skip
-
-        # jaxopt's init_state/update in our own while loop: it stops on the residual's
-        # ∞-norm (jaxopt's LM stops on ‖Jᵀr‖₂) and skips ``run``'s unrolled first step,
-        # which would put three more copies of the VSM into the compiled program.
-        def cond(c):
-            _, st = c
-            return (st.iter_num < options.max_iter) & (jnp.max(jnp.abs(st.residual)) > options.tol)
-
-        def body(c):
-            z, st = c
-            return tuple(lm.update(z, st))
-
-        z, st = jax.lax.while_loop(cond, body, (z0, lm.init_state(z0)))
-        return z, jnp.stack([jnp.max(jnp.abs(st.residual)), st.iter_num.astype(float)])
+        return levenberg_marquardt(fun, z0, options.max_iter, options.tol)
 
     def tangent_solve(g, y):
         return jnp.linalg.solve(jax.jacfwd(g)(y), y)

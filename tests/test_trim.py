@@ -11,6 +11,7 @@ import subprocess
 import sys
 from importlib import resources
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -297,3 +298,40 @@ def test_cli(kite, monkeypatch, capsys, tmp_path):
     assert trim_cli.main(["megawes", "--pitch", "75"]) == 2
     err = capsys.readouterr().err
     assert "did not converge" in err and "--pitch" in err
+
+
+def test_levenberg_marquardt_takes_jaxopt_steps():
+    # The trim's LM is jaxopt's algorithm (damping τ = 1e-8, LU steps, Madsen–Nielsen
+    # update) with one residual-and-Jacobian evaluation per iteration: on Rosenbrock's
+    # residuals its iterates must be jaxopt's, step by step, rejected steps included.
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import jaxopt
+
+    def fun(z):
+        return jnp.array([10.0 * (z[1] - z[0] ** 2), 1.0 - z[0]])
+
+    z0 = jnp.array([-1.2, 1.0])
+    lm = jaxopt.LevenbergMarquardt(
+        residual_fun=fun,
+        solver="lu",
+        materialize_jac=True,
+        damping_parameter=1e-8,
+        implicit_diff=False,
+        jit=True,
+    )
+    z, st = z0, lm.init_state(z0)
+    ref = []
+    for _ in range(15):
+        z, st = lm.update(z, st)
+        ref.append(np.asarray(z))
+    steps = jax.jit(lambda k: T.levenberg_marquardt(fun, z0, k, 1e-300)[0])  # k traced: one compile
+    ours = [np.asarray(steps(k)) for k in range(1, 16)]
+    # From (-1.2, 1) the first six steps are rejected (μ grows), later ones alternate.
+    assert np.array_equal(ref[0], z0) and np.array_equal(ref[9], ref[8]) and ref[-1][0] > 0.2
+    for k, (a, b) in enumerate(zip(ours, ref, strict=True)):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13, err_msg=f"step {k + 1}")
+    zf, aux = jax.jit(lambda: T.levenberg_marquardt(fun, z0, 60, 1e-12))()
+    assert float(aux[0]) <= 1e-12 and np.allclose(zf, 1.0, atol=1e-12) and 15 < int(aux[1]) < 60
