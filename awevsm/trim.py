@@ -71,6 +71,7 @@ __all__ = [
     "trim_breakdown",
     "initial_guess",
     "trim_sensitivities",
+    "levenberg_marquardt",
     "linear_stability",
     "Stability",
     "scale_surface_area",
