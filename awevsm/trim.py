@@ -557,8 +557,10 @@ def levenberg_marquardt(fun, z0, max_iter: int, tol: float):
         Jt, rt = rj(trial)
         g = J.T @ r
         step = trial - z
-        gain = 0.5 * (jnp.sum(r * r) - jnp.sum(rt * rt)) / (0.5 * step @ (mu * step - g))
         first = k == 0
+        # The first evaluation has no step to rate; 1 keeps its ratio finite (debug_nans).
+        den = jnp.where(first, 1.0, 0.5 * step @ (mu * step - g))
+        gain = 0.5 * (jnp.sum(r * r) - jnp.sum(rt * rt)) / den
         keep = first | (jnp.isfinite(gain) & (gain > 0.0) & jnp.all(jnp.isfinite(rt)))
         z, r, J = (jnp.where(keep, new, old) for new, old in ((trial, z), (rt, r), (Jt, J)))
         jtj = J.T @ J
