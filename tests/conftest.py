@@ -11,9 +11,9 @@ os.environ["AWEVSM_CACHE_DIR"] = "off"
 # compiles them about 30 % faster. XLA does not use fast-math at any level; roundings
 # differ where instructions are contracted into FMAs differently (measured ≤ 1e-14
 # relative in Γ, CL, CD and the (α, β) Jacobian of elliptic-ar16), far below every
-# tolerance here. Performance is measured by benchmarks/ at
-# XLA's defaults, and `awevsm validate` (run by CI before the tests) checks the
-# published numbers at XLA's defaults too. AWEVSM_TEST_XLA_DEFAULTS=1 tests at them.
+# tolerance here. The benchmarks measure at XLA's defaults, and `awevsm validate` (run
+# by CI before the tests) checks the published numbers at them too.
+# AWEVSM_TEST_XLA_DEFAULTS=1 runs the tests at XLA's defaults.
 TEST_XLA_FLAG = "--xla_backend_optimization_level=0"
 if not os.environ.get("AWEVSM_TEST_XLA_DEFAULTS") and TEST_XLA_FLAG not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAG}".strip()
