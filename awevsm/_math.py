@@ -19,7 +19,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["atan2", "dot3", "cross3"]
+__all__ = ["atan2", "dot3", "cross3", "matvec3"]
 
 _P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
       -1.228866684490136173410e2, -6.485021904942025371773e1)  # fmt: skip
@@ -72,3 +72,9 @@ def cross3(a, b):
         ],
         axis=-1,
     )
+
+
+def matvec3(aic, gamma):
+    """Σ_i AIC[:, i] Γ_i (M, 3) from the component layout ``aic = (AIC_x, AIC_y, AIC_z)``,
+    each (M, N); ``gamma`` may carry trailing columns, (N, K) → (M, 3, K)."""
+    return jnp.stack([a @ gamma for a in aic], axis=1)

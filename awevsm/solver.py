@@ -34,7 +34,7 @@ import numpy as np
 
 from . import polars as _polars
 from . import wake as _wake
-from ._math import atan2, dot3
+from ._math import atan2, dot3, matvec3
 from .errors import InputError
 
 __all__ = ["SolverOptions", "Status", "residual", "jacobian", "induced", "solve_gamma", "chord_solve_batch"]
@@ -154,7 +154,7 @@ def _target(static: _Static, U, theta):
 def induced(aic, gamma):
     """Σ_i AIC[:, i] Γ_i (M, 3) from the component layout ``aic = (AIC_x, AIC_y, AIC_z)``,
     each (M, N); ``gamma`` may carry trailing columns, (N, K) → (M, 3, K)."""
-    return jnp.stack([a @ gamma for a in aic], axis=1)
+    return matvec3(aic, gamma)
 
 
 def _velocity(gamma, theta):

@@ -35,6 +35,7 @@ import jax.numpy as jnp
 from jax.custom_derivatives import SymbolicZero
 
 from . import vortex
+from ._math import matvec3
 
 __all__ = ["Wake", "WakeProvider", "induced", "jvp_nonzero"]
 
@@ -66,16 +67,12 @@ class Wake:
     w: jax.Array
 
 
-def _product(aic, gamma):
-    return jnp.stack([a @ gamma for a in aic], axis=1)
-
-
 @jax.custom_jvp
 def induced(wake: Wake, aic, gamma):
     """Σ_i AIC[:, i] Γ_i (M, 3) for the induction matrix ``aic`` of the points and
     horseshoes that ``wake`` describes, with the wake along ``wake.w``, given as three
     (M, N) components; ``gamma`` (N,). See the module docstring for the rule."""
-    return _product(aic, gamma)
+    return matvec3(aic, gamma)
 
 
 def _is_zero(t) -> bool:
@@ -135,8 +132,8 @@ def _wake_term(wake: Wake, w_hat, norm, gamma, dw):
 def _induced_jvp(primals, tangents):
     wake, aic, gamma = primals
     dwake, daic, dgamma = tangents
-    out = _product(aic, gamma)
-    tangent = jnp.zeros_like(out) if _is_zero(dgamma) else _product(aic, dgamma)
+    out = matvec3(aic, gamma)
+    tangent = jnp.zeros_like(out) if _is_zero(dgamma) else matvec3(aic, dgamma)
     if all(_is_zero(t) for t in daic):
         return out, tangent
     geometry_moves = any(not _is_zero(t) for t in jax.tree_util.tree_leaves(dwake.f, is_leaf=_is_zero))
