@@ -11,6 +11,7 @@ then sees the local wind ``V∞ − ω × (r − r_ref)`` with ω = (−p, q, �
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
@@ -19,6 +20,36 @@ import numpy as np
 from .errors import InputError
 
 __all__ = ["State"]
+
+
+def _read_only(x: np.ndarray) -> np.ndarray:
+    x.flags.writeable = False
+    return x
+
+
+# Read-only, so one instance can be every default State's leaf.
+_ZEROS3, _ZEROS0 = _read_only(np.zeros(3)), _read_only(np.zeros(0))
+
+
+def _host_leaf(name: str, value, expected: str = "a finite number") -> np.ndarray | np.float64:
+    """``value`` checked finite, as a ``np.float64`` scalar (immutable; a compiled call
+    takes one faster than a 0-d array) or a read-only float64 array of its own (a copy:
+    a caller's array is never made read-only)."""
+    if type(value) is float or type(value) is int:  # the common case, without NumPy's reductions
+        if not math.isfinite(value):
+            raise InputError(name, value, expected)
+        return np.float64(value)
+    if type(value) is tuple and len(value) == 3 and value == (0.0, 0.0, 0.0):
+        return _ZEROS3  # the default rates
+    if type(value) is tuple and not value:
+        return _ZEROS0  # the default controls
+    try:
+        x = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(name, value, expected) from None
+    if not np.all(np.isfinite(x)):
+        raise InputError(name, value if x.ndim == 0 else x.tolist(), expected)
+    return x[()] if x.ndim == 0 else _read_only(x)
 
 
 @jax.tree_util.register_dataclass
@@ -43,12 +74,39 @@ class State:
     beta: jax.Array = 0.0
     airspeed: jax.Array = 1.0
     rho: jax.Array = 1.225
-    rates: jax.Array = dataclasses.field(default_factory=lambda: jnp.zeros(3))
-    controls: jax.Array = dataclasses.field(default_factory=lambda: jnp.zeros(0))
+    rates: jax.Array = dataclasses.field(default_factory=lambda: _ZEROS3)
+    controls: jax.Array = dataclasses.field(default_factory=lambda: _ZEROS0)
 
     @staticmethod
     def create(alpha, beta=0.0, airspeed=1.0, rho=1.225, rates=(0.0, 0.0, 0.0), controls=()):
-        """Build a state from Python numbers, checking them (raises :class:`InputError`)."""
+        """Build a state from Python numbers, checking them (raises :class:`InputError`).
+
+        Concrete inputs give NumPy leaves (``np.float64`` scalars, read-only float64
+        arrays), made and checked on the host in a few µs; ``jnp.asarray`` would
+        dispatch a small XLA program per leaf (about 1 ms for the six on this
+        project's machine, several solves' worth). Traced inputs (inside ``jit``,
+        ``vmap``, ``grad``) give traced leaves.
+        """
+        values = (alpha, beta, airspeed, rho, rates, controls)
+        if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(values)):
+            return State._create_traced(*values)
+        a, b, v, r = (
+            _host_leaf(n, x) for n, x in zip(("alpha", "beta", "airspeed", "rho"), values[:4], strict=True)
+        )
+        if (v <= 0).any():
+            raise InputError("airspeed", airspeed, "V > 0 m/s")
+        if (r <= 0).any():
+            raise InputError("rho", rho, "ρ > 0 kg/m³")
+        rates = _host_leaf("rates", rates, "finite numbers")
+        if rates.shape[-1:] != (3,):
+            raise InputError("rates", rates.tolist(), "three values p̂, q̂, r̂")
+        controls = _host_leaf("controls", controls, "finite numbers")
+        if controls.ndim < 1:
+            raise InputError("controls", controls.tolist(), "a sequence, one value per control")
+        return State(a, b, v, r, rates, controls)
+
+    @staticmethod
+    def _create_traced(alpha, beta, airspeed, rho, rates, controls):
         for name, v in (("alpha", alpha), ("beta", beta), ("airspeed", airspeed), ("rho", rho)):
             if not isinstance(v, jax.core.Tracer) and not np.all(np.isfinite(np.asarray(v, float))):
                 raise InputError(name, v, "a finite number")

@@ -13,6 +13,8 @@ Timed per version, each call at a fresh α, medians after warm-up:
   concrete Result of the working tree is computed on return, and this is the cost of
   reading one field. ``jax.block_until_ready`` would make all 18 of its lazy fields
   (about 60 µs);
+* ``solve, State.create``: the same, with the state made by ``State.create`` in the
+  call (the public way to make one);
 * ``solve, wake x``: the same with ``SolverOptions(wake="body")``, AVL's wake model;
 * ``jacfwd``: ``jax.jit(jax.jacfwd(...))`` of the six coefficients in (α, β, p̂, q̂, r̂);
 * ``frozen``: ``awevsm.solve_frozen`` on a frozen system (wake along x), with a State
@@ -23,9 +25,9 @@ V = 20 m/s, α ≈ 5°). It also reports the largest |ΔCL| between the versions
 
 Usage::
 
-    python benchmarks/bench_ab.py REF [--panels 31,100,200] [--blocks 20] [--write]
+    python benchmarks/bench_ab.py REF [--panels 31,100,200] [--blocks 20] [--write [NAME]]
 
-``--write`` also writes ``benchmarks/results/bench_ab.md``.
+``--write [NAME]`` also writes ``benchmarks/results/NAME`` (default ``bench_ab.md``).
 
 Run it on a quiet machine; ``taskset -c 0`` in front measures the one-core setting.
 """
@@ -89,6 +91,11 @@ def calls(mod, n: int):
         np.asarray(r.gamma)  # a ref's jax arrays: waits for the executable; here: one field
         return r
 
+    def solve_created(d):
+        r = mod.solve(kite, mod.State.create(ALPHA + d, airspeed=V, rho=RHO))
+        np.asarray(r.gamma)
+        return r
+
     def solve_x(d):
         r = mod.solve(kite, state(ALPHA + d), body)
         np.asarray(r.gamma)
@@ -101,7 +108,8 @@ def calls(mod, n: int):
         r = mod.solve_frozen(system, kite, state(ALPHA + d), body)
         return tuple(float(np.asarray(x)) for x in (r.CL, r.CD, r.CDi_ff))
 
-    return {"solve": solve, "solve, wake x": solve_x, "jacfwd": jacfwd, "frozen": frozen}
+    return {"solve": solve, "solve, State.create": solve_created, "solve, wake x": solve_x, "jacfwd": jacfwd,
+            "frozen": frozen}  # fmt: skip
 
 
 def main(argv=None) -> int:
@@ -109,7 +117,8 @@ def main(argv=None) -> int:
     ap.add_argument("ref", help="git ref to compare the working tree with (e.g. HEAD~3)")
     ap.add_argument("--panels", default="31,100,200")
     ap.add_argument("--blocks", type=int, default=20, help="blocks per version (each 10 calls per kind)")
-    ap.add_argument("--write", action="store_true", help="write benchmarks/results/bench_ab.md")
+    ap.add_argument("--write", nargs="?", const="bench_ab.md", default=None, metavar="NAME",
+                    help="write benchmarks/results/NAME (default bench_ab.md)")  # fmt: skip
     args = ap.parse_args(argv)
     rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", args.ref], capture_output=True,
                          text=True, check=True).stdout.strip()  # fmt: skip
@@ -151,7 +160,7 @@ def main(argv=None) -> int:
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if args.write:
-        out = ROOT / "benchmarks" / "results" / "bench_ab.md"
+        out = ROOT / "benchmarks" / "results" / args.write
         out.write_text(text)
         print(f"wrote {out}", file=sys.stderr)
     return 0

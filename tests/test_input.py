@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 import awevsm
@@ -82,6 +83,11 @@ def test_unknown_kite_name():
         (dict(alpha=0.1, rho=0.0), "rho"),
         (dict(alpha=0.1, rates=(0.0, math.nan, 0.0)), "rates"),
         (dict(alpha=0.1, rates=(0.0, 0.0)), "rates"),
+        (dict(alpha="five"), "alpha"),
+        (dict(alpha=np.array([0.1, np.nan])), "alpha"),
+        (dict(alpha=0.1, airspeed=np.array([10.0, 0.0])), "airspeed"),
+        (dict(alpha=0.1, controls=np.array([0.0, np.inf])), "controls"),
+        (dict(alpha=0.1, controls=0.5), "controls"),
     ],
 )
 def test_bad_state(kw, field):
