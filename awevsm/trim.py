@@ -39,9 +39,9 @@ and the azimuth φ (a quasi-steady snapshot at that point of the circle).
 **Solver.** Levenberg–Marquardt (:func:`levenberg_marquardt`, jaxopt's algorithm
 with one residual-and-Jacobian evaluation per iteration) with the Jacobian from
 ``jax.jacfwd`` through the VSM, on unknowns scaled by the initial guess, until the
-scaled residual ‖r‖∞ ≤ ``tol``. The root is wrapped in ``jax.lax.custom_root`` with an
-exact LU tangent solve, so trim sensitivities come from the implicit function theorem
-in forward (``jax.jacfwd``) and reverse (``jax.grad``) mode.
+scaled residual ‖r‖∞ ≤ ``tol``. The root has a ``jax.custom_jvp`` rule with an exact
+LU tangent solve, so trim sensitivities come from the implicit function theorem in
+forward (``jax.jacfwd``) and reverse (``jax.grad``) mode.
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import wake as _wake
 from .aero import solve as _vsm_solve
 from .errors import InputError
 from .geometry import Kite, reference_values
@@ -583,27 +584,46 @@ def levenberg_marquardt(fun, z0, max_iter: int, tol: float):
     return z, jnp.stack([jnp.max(jnp.abs(r)), (k - 1).astype(float)])
 
 
+@partial(jax.custom_jvp, nondiff_argnums=(2,))
 def _root(kite, conditions, options, x0):
-    """Solve r(x) = 0 by :func:`levenberg_marquardt` inside ``jax.lax.custom_root``."""
+    """``(x, [‖r‖∞, steps])``: r(x) = 0 solved by :func:`levenberg_marquardt` on the
+    unknowns scaled by the guess. Differentiated implicitly (:func:`_root_jvp`)."""
     s = _scale(x0)
+    z, aux = levenberg_marquardt(
+        lambda z: trim_residual(kite, conditions, z * s, options), x0 / s, options.max_iter, options.tol
+    )
+    return z * s, aux
 
-    def f(z):
-        return trim_residual(kite, conditions, z * s, options)
 
-    def solve(fun, z0):
-        return levenberg_marquardt(fun, z0, options.max_iter, options.tol)
+def _root_jvp(options, primals, tangents):
+    """Implicit function theorem at the root: J_z dz = −∂r/∂(kite, conditions)·d(kite,
+    conditions), with J_z = ∂r/∂z in the scaled unknowns (better conditioned than in
+    x), by LU; dx = s dz. The guess has no effect on the root, so its tangent is
+    ignored. A ``custom_jvp`` rather than ``jax.lax.custom_root``: that traces the
+    tangent solve, a ``jax.jacfwd`` of the whole residual, in every primal trace too
+    (about a quarter of the trim's tracing time), and this only when differentiated.
+    Linear in the tangents, so ``jax.grad`` transposes it."""
+    kite, conditions, x0 = primals
+    x, aux = _root(kite, conditions, options, x0)
+    zero = (jnp.zeros_like(x), jnp.zeros_like(aux))
+    dr = _wake.jvp_nonzero(
+        lambda kc: trim_residual(kc[0], kc[1], x, options), (kite, conditions), (tangents[0], tangents[1])
+    )
+    if dr is None:
+        return (x, aux), zero
+    s = _scale(x0)
+    J = jax.jacfwd(lambda z: trim_residual(kite, conditions, z * s, options))(x / s)
+    return (x, aux), (-s * jnp.linalg.solve(J, dr), zero[1])
 
-    def tangent_solve(g, y):
-        return jnp.linalg.solve(jax.jacfwd(g)(y), y)
 
-    z, aux = jax.lax.custom_root(f, x0 / s, solve, tangent_solve, has_aux=True)
-    return z * s, jax.lax.stop_gradient(aux)
+_root.defjvp(_root_jvp, symbolic_zeros=True)
 
 
 @partial(jax.jit, static_argnames=("options",))
 def _trim(kite, conditions, options, x0):
     x0 = jnp.where(jnp.isnan(x0), _guess(kite, conditions, options), x0)
     x, aux = _root(kite, conditions, options, x0)
+    aux = jax.lax.stop_gradient(aux)
     b = trim_breakdown(kite, conditions, x, options)
     res, st = b["aero"], b["state"]
     resid = jnp.max(jnp.abs(b["r"]))
@@ -712,7 +732,7 @@ def trim_sensitivities(
     parameters, by implicit differentiation of the trim root: with the residual r(x, p),
     ``dx/dp = −(∂r/∂x)⁻¹ ∂r/∂p`` at the trim, both Jacobians by ``jax.jacfwd`` through
     the VSM (exact LU). The same derivatives come out of ``jax.jacfwd``/``jax.grad`` of
-    :func:`trim` itself (its root is a ``jax.lax.custom_root``); this function avoids
+    :func:`trim` itself (its root has this rule as its ``custom_jvp``); this function avoids
     compiling the Levenberg–Marquardt loop a second time.
 
     ``parameters``: names from :data:`SENSITIVITY_PARAMETERS`: ``wind`` [m/s],

@@ -12,7 +12,7 @@ Prints Markdown:
   thesis' Table 3 (simplified vs lumped-mass tether), the Zefiro-class kite and the
   eigenvalues of the linearised motion about the reference trim.
 * ``--check-ad``: ``jax.jacfwd`` of :func:`awevsm.trim.trim` itself (through its
-  ``jax.lax.custom_root``) against :func:`awevsm.trim.trim_sensitivities`.
+  implicit ``custom_jvp`` rule) against :func:`awevsm.trim.trim_sensitivities`.
 
 Usage::
 

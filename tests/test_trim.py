@@ -180,6 +180,26 @@ def test_trim_sensitivities_match_resolved_trims(kite, cond, sens):
     assert float(cond.wind) * float(sens["wind"][0]) / x[0] == pytest.approx(1.0, abs=0.05)
 
 
+@pytest.mark.slow
+def test_autodiff_through_trim_equals_sensitivities(kite, cond, sens):
+    """``jax.jacfwd`` and ``jax.grad`` through :func:`trim` (its root's implicit
+    ``custom_jvp`` rule, around the Levenberg–Marquardt loop) give the implicit-function
+    derivatives that :func:`trim_sensitivities` forms directly, which
+    test_trim_sensitivities_match_resolved_trims checks against re-solved trims."""
+
+    def x_of(p):
+        k = kite.replace(**{"mass.mass": p[1]})
+        return T.trim(k, cond.replace(wind=p[0]), OPTS).x
+
+    p0 = jnp.array([float(cond.wind), float(kite.params["mass"]["mass"])])
+    ref = np.stack([np.asarray(sens["wind"]), np.asarray(sens["mass"])], 1)
+    col = np.abs(ref).max(axis=0)
+    J = np.asarray(jax.jacfwd(x_of)(p0))
+    assert np.abs(J - ref).max(axis=0) / col == pytest.approx([0, 0], abs=1e-10), (J, ref)
+    g = np.asarray(jax.grad(lambda p: x_of(p)[0])(p0))  # dU0/d(wind, mass), reverse mode
+    assert np.abs(g - ref[0]) / col == pytest.approx([0, 0], abs=1e-10), (g, ref[0])
+
+
 def test_gravity_form(kite, cond, base):
     og = T.TrimOptions(gravity=True)
     r = T.trim(kite, cond, og)
