@@ -34,6 +34,7 @@ import numpy as np
 
 from . import polars as _polars
 from . import wake as _wake
+from ._implicit import jvp_nonzero
 from ._math import atan2, dot3, matvec3
 from .errors import InputError
 
@@ -353,7 +354,7 @@ def _root_jvp(static, primals, tangents):
     gamma, aux = _root(static, theta, gamma0, known)
     # Symbolic zeros: the entries of theta that do not move (the geometry, in a
     # derivative with respect to the state) are held constant in ∂F/∂θ·dθ.
-    dF = _wake.jvp_nonzero(lambda th: residual(static, gamma, th), theta, dtheta)
+    dF = jvp_nonzero(lambda th: residual(static, gamma, th), theta, dtheta)
     if dF is None:
         return (gamma, aux), (jnp.zeros_like(gamma), jnp.zeros_like(aux))
     lu = _lu_factor(static.options, jacobian(static, gamma, theta))

@@ -22,8 +22,9 @@ singularity) gives ``p_N = L_s (1 + |T_N|/EA) T̂_N``, and for each particle j =
 with the drag ``D_j = −½ ρ d C_D L_s |u_n| u_n`` of the particle's own apparent
 velocity ``u = v_j − v_wind`` normal to the segment below it. The residual
 ``p_0(T_N) − p_kite`` (three equations) is solved by Newton (steps limited to half the
-current tension) with the Jacobian from ``jax.jacfwd`` through the ``lax.scan`` and differentiated implicitly with
-``jax.lax.custom_root`` (exact 3×3 LU; ``jax.jacfwd`` and ``jax.grad`` both work).
+current tension) with the Jacobian from ``jax.jacfwd`` through the ``lax.scan``, and
+differentiated implicitly by a ``custom_jvp`` rule (exact 3×3 LU; ``jax.jacfwd`` and
+``jax.grad`` both work).
 
 Fixes relative to the MegAWES code (listed in reference-data.md §2.5, "Quirks"):
 
@@ -55,6 +56,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._implicit import jvp_nonzero
 from .errors import InputError
 
 __all__ = [
@@ -290,41 +292,64 @@ def _initial_tension(p_kite, props: TetherProperties, gravity):
     return t * p_kite / L
 
 
-@partial(jax.jit, static_argnames=("opts",))
-def _lumped(p_kite, omega, wind, gravity, rho, props, t_guess, opts: LumpedOptions):
-    scale = props.length
+def _lumped_residual(t, p_kite, omega, wind, gravity, rho, props, opts: LumpedOptions):
+    """Miss of the shot tether's top end at the kite, per tether length, for the
+    ground tension t (3,)."""
+    return (_shoot(t, omega, wind, gravity, rho, props, opts)[0] - p_kite) / props.length
+
+
+@partial(jax.custom_jvp, nondiff_argnums=(7,))
+def _ground_tension(p_kite, omega, wind, gravity, rho, props, t_guess, opts: LumpedOptions):
+    """``(t, [residual, iterations])``: the ground tension that lands the tether on
+    the kite, by Newton from ``t_guess``. Differentiated implicitly (below)."""
 
     def F(t):
-        return (_shoot(t, omega, wind, gravity, rho, props, opts)[0] - p_kite) / scale
+        return _lumped_residual(t, p_kite, omega, wind, gravity, rho, props, opts)
 
-    def newton(f, t0):
-        # Residual and Jacobian from one forward-mode pass; the step is limited to half
-        # the current tension (a trust region in the ground tension), no line search.
-        val_jac = jax.jacfwd(lambda t: (f(t), f(t)), has_aux=True)
+    # Residual and Jacobian from one forward-mode pass; the step is limited to half
+    # the current tension (a trust region in the ground tension), no line search.
+    val_jac = jax.jacfwd(lambda t: (F(t), F(t)), has_aux=True)
 
-        def body(c):
-            t, r, k, _ = c
-            J, r = val_jac(t)
-            res = jnp.max(jnp.abs(r))
-            done = (res <= opts.tol) | ~jnp.all(jnp.isfinite(r))
-            step = jnp.linalg.solve(J, -r)
-            lim = 0.5 * _norm(t) / (_norm(step) + 1e-300)
-            step = step * jnp.minimum(1.0, lim)
-            t_new = jnp.where(done, t, t + step)
-            return t_new, r, k + jnp.where(done, 0, 1), done
-
-        def cond(c):
-            return (c[2] < opts.max_iter) & ~c[3]
-
-        r0 = jnp.full(3, jnp.inf)
-        t, r, k, done = jax.lax.while_loop(cond, body, (t0, r0, 0, False))
+    def body(c):
+        t, r, k, _ = c
+        J, r = val_jac(t)
         res = jnp.max(jnp.abs(r))
-        return t, jnp.stack([res, k.astype(float)])
+        done = (res <= opts.tol) | ~jnp.all(jnp.isfinite(r))
+        step = jnp.linalg.solve(J, -r)
+        lim = 0.5 * _norm(t) / (_norm(step) + 1e-300)
+        step = step * jnp.minimum(1.0, lim)
+        t_new = jnp.where(done, t, t + step)
+        return t_new, r, k + jnp.where(done, 0, 1), done
 
-    def tangent_solve(g, y):
-        return jnp.linalg.solve(jax.jacfwd(g)(y), y)
+    def cond(c):
+        return (c[2] < opts.max_iter) & ~c[3]
 
-    t, aux = jax.lax.custom_root(F, t_guess, newton, tangent_solve, has_aux=True)
+    r0 = jnp.full(3, jnp.inf)
+    t, r, k, done = jax.lax.while_loop(cond, body, (t_guess, r0, 0, False))
+    return t, jnp.stack([jnp.max(jnp.abs(r)), k.astype(float)])
+
+
+def _ground_tension_jvp(opts, primals, tangents):
+    """dt = −(∂F/∂t)⁻¹ ∂F/∂(kite position, rates, wind, gravity, ρ, tether)·d(…) at the
+    root, by a 3 × 3 LU; the guess's tangent is ignored. A ``custom_jvp`` rather than
+    ``jax.lax.custom_root``, which traces its tangent solve (a ``jax.jacfwd`` of the
+    shooting) in every primal trace, also where nothing is differentiated."""
+    t, aux = _ground_tension(*primals, opts)
+    args = primals[:6]
+    zero = (jnp.zeros_like(t), jnp.zeros_like(aux))
+    dF = jvp_nonzero(lambda a: _lumped_residual(t, *a, opts), args, tangents[:6])
+    if dF is None:
+        return (t, aux), zero
+    J = jax.jacfwd(lambda u: _lumped_residual(u, *args, opts))(t)
+    return (t, aux), (-jnp.linalg.solve(J, dF), zero[1])
+
+
+_ground_tension.defjvp(_ground_tension_jvp, symbolic_zeros=True)
+
+
+@partial(jax.jit, static_argnames=("opts",))
+def _lumped(p_kite, omega, wind, gravity, rho, props, t_guess, opts: LumpedOptions):
+    t, aux = _ground_tension(p_kite, omega, wind, gravity, rho, props, t_guess, opts)
     aux = jax.lax.stop_gradient(aux)
     p0, t0, force, positions = _shoot(t, omega, wind, gravity, rho, props, opts)
     return LumpedResult(

@@ -53,7 +53,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import wake as _wake
+from ._implicit import jvp_nonzero
 from .aero import solve as _vsm_solve
 from .errors import InputError
 from .geometry import Kite, reference_values
@@ -606,7 +606,7 @@ def _root_jvp(options, primals, tangents):
     kite, conditions, x0 = primals
     x, aux = _root(kite, conditions, options, x0)
     zero = (jnp.zeros_like(x), jnp.zeros_like(aux))
-    dr = _wake.jvp_nonzero(
+    dr = jvp_nonzero(
         lambda kc: trim_residual(kc[0], kc[1], x, options), (kite, conditions), (tangents[0], tangents[1])
     )
     if dr is None:

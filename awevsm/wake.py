@@ -32,12 +32,12 @@ from typing import Any, Protocol
 
 import jax
 import jax.numpy as jnp
-from jax.custom_derivatives import SymbolicZero
 
 from . import vortex
+from ._implicit import is_zero as _is_zero
 from ._math import matvec3
 
-__all__ = ["Wake", "WakeProvider", "induced", "jvp_nonzero"]
+__all__ = ["Wake", "WakeProvider", "induced"]
 
 
 class WakeProvider(Protocol):
@@ -73,30 +73,6 @@ def induced(wake: Wake, aic, gamma):
     horseshoes that ``wake`` describes, with the wake along ``wake.w``, given as three
     (M, N) components; ``gamma`` (N,). See the module docstring for the rule."""
     return matvec3(aic, gamma)
-
-
-def _is_zero(t) -> bool:
-    return isinstance(t, SymbolicZero)
-
-
-def jvp_nonzero(fn, primals, tangents):
-    """Tangent of ``fn(primals)`` along ``tangents``, a pytree like ``primals`` whose
-    leaves may be ``SymbolicZero`` (a ``custom_jvp`` rule with ``symbolic_zeros``):
-    those leaves are held constant, so nothing is computed for them downstream. None
-    when every leaf is zero."""
-    p_leaves, treedef = jax.tree_util.tree_flatten(primals)
-    t_leaves = treedef.flatten_up_to(tangents)
-    live = [i for i, t in enumerate(t_leaves) if not _is_zero(t)]
-    if not live:
-        return None
-
-    def of_live(*xs):
-        leaves = list(p_leaves)
-        for i, x in zip(live, xs, strict=True):
-            leaves[i] = x
-        return fn(jax.tree_util.tree_unflatten(treedef, leaves))
-
-    return jax.jvp(of_live, [p_leaves[i] for i in live], [t_leaves[i] for i in live])[1]
 
 
 def _unit(w):

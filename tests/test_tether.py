@@ -116,7 +116,7 @@ def test_implicit_derivatives_match_finite_differences():
 
     x0 = jnp.concatenate([p0, jnp.array([600.0 / 1.004])])
     J = np.asarray(jax.jacfwd(f)(x0))
-    g = np.asarray(jax.grad(lambda x: f(x)[2])(x0))  # reverse mode through custom_root
+    g = np.asarray(jax.grad(lambda x: f(x)[2])(x0))  # reverse mode through the custom_jvp rule
     ff = f  # not jitted: reuses the compiled solve
     fd = np.zeros((3, 4))
     for j in range(4):
