@@ -134,10 +134,16 @@ class State:
         For the thesis' elliptic-wing case (kite airspeed 45 m/s along the flight path,
         a vertical wind w) the vector is ``(45, 0, |w|)``.
         """
-        v = jnp.asarray(v_apparent, dtype=float)
-        speed = jnp.sqrt(jnp.sum(v * v))
-        beta = jnp.arcsin(-v[1] / speed)
-        alpha = jnp.arctan2(v[2], v[0])
+        # NumPy for concrete input, as in create: eager jnp would dispatch per operation.
+        xp = jnp if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(v_apparent)) else np
+        v = xp.asarray(v_apparent, dtype=float)
+        if v.shape != (3,):
+            raise InputError("v_apparent", np.shape(v), "three components (x, y, z) in m/s")
+        speed = xp.sqrt(xp.sum(v * v))
+        if xp is np and not (np.isfinite(speed) and speed > 0):
+            raise InputError("v_apparent", v.tolist(), "a finite, non-zero velocity [m/s]")
+        beta = xp.arcsin(-v[1] / speed)
+        alpha = xp.arctan2(v[2], v[0])
         return State.create(alpha, beta, speed, rho, rates, controls)
 
     @property

@@ -129,3 +129,10 @@ def test_user_file_is_not_modified(tmp_path):
     before = p.stat().st_mtime_ns
     awevsm.solve(awevsm.load_kite(p), awevsm.State.create(0.05, airspeed=10.0))
     assert p.read_text() == text and p.stat().st_mtime_ns == before
+
+
+@pytest.mark.parametrize("v", [[0.0, 0.0, 0.0], [45.0, 0.0], [np.nan, 0.0, 1.0]])
+def test_bad_apparent_velocity(v):
+    with pytest.raises(awevsm.InputError) as e:
+        awevsm.State.from_velocity(v)
+    assert e.value.field == "v_apparent"

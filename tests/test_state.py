@@ -50,3 +50,19 @@ def test_create_is_differentiable(kite):
     fd = (float(cl(0.08 + h)) - float(cl(0.08 - h))) / (2 * h)
     assert abs(float(g) - fd) <= 1e-6 * abs(fd)
     assert abs(float(g) - 2 * np.pi / (1 + 2 / 10.0)) < 0.25 * float(g)  # near the lifting-line slope
+
+
+def test_from_velocity_host_and_traced():
+    """α = atan2(w_z, w_x), β = asin(−w_y/V), V = |w| on the host; the same through a
+    trace, and dα/dw_z = w_x / (w_x² + w_z²) by autodiff."""
+    w = np.array([45.0, -3.0, 7.0])
+    st = awevsm.State.from_velocity(w)
+    V = np.linalg.norm(w)
+    assert isinstance(st.alpha, np.float64)
+    assert float(st.alpha) == pytest.approx(np.arctan2(7.0, 45.0), abs=1e-15)
+    assert float(st.beta) == pytest.approx(np.arcsin(3.0 / V), abs=1e-15)
+    assert float(st.airspeed) == pytest.approx(V, rel=1e-15)
+    traced = jax.jit(lambda v: awevsm.State.from_velocity(v).alpha)(jnp.asarray(w))
+    assert float(traced) == pytest.approx(float(st.alpha), abs=1e-15)
+    g = jax.grad(lambda z: awevsm.State.from_velocity(jnp.array([45.0, -3.0, z])).alpha)(7.0)
+    assert float(g) == pytest.approx(45.0 / (45.0**2 + 7.0**2), rel=1e-12)
