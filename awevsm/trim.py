@@ -601,7 +601,8 @@ def _root_jvp(options, primals, tangents):
     x), by LU; dx = s dz. The guess has no effect on the root, so its tangent is
     ignored. A ``custom_jvp`` rather than ``jax.lax.custom_root``: that traces the
     tangent solve, a ``jax.jacfwd`` of the whole residual, in every primal trace too
-    (about a quarter of the trim's tracing time), and this only when differentiated.
+    (lowering 9.0–9.8 → 5.4–6.4 s on the test kite, docs/trim.md); this rule is traced
+    only when differentiated.
     Linear in the tangents, so ``jax.grad`` transposes it."""
     kite, conditions, x0 = primals
     x, aux = _root(kite, conditions, options, x0)
