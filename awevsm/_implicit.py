@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 from jax.custom_derivatives import SymbolicZero
 
-__all__ = ["is_zero", "jvp_nonzero"]
+__all__ = ["is_zero", "jvp_nonzero", "root_tangent"]
 
 
 def is_zero(t) -> bool:
@@ -30,3 +31,15 @@ def jvp_nonzero(fn, primals, tangents):
         return fn(jax.tree_util.tree_unflatten(treedef, leaves))
 
     return jax.jvp(of_live, [p_leaves[i] for i in live], [t_leaves[i] for i in live])[1]
+
+
+def root_tangent(residual, x, args, tangents):
+    """dx = −(∂r/∂x)⁻¹ ∂r/∂args·dargs at a root x of ``residual(x, *args)`` (n
+    equations in n unknowns): the dense Jacobian by ``jax.jacfwd``, solved by LU.
+    ``tangents`` match ``args`` and may be ``SymbolicZero``; None when all are. Linear
+    in the tangents, so reverse mode transposes it."""
+    dr = jvp_nonzero(lambda a: residual(x, *a), tuple(args), tuple(tangents))
+    if dr is None:
+        return None
+    J = jax.jacfwd(lambda u: residual(u, *args))(x)
+    return -jnp.linalg.solve(J, dr)

@@ -56,7 +56,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._implicit import jvp_nonzero
+from ._implicit import root_tangent
 from .errors import InputError
 
 __all__ = [
@@ -335,13 +335,8 @@ def _ground_tension_jvp(opts, primals, tangents):
     ``jax.lax.custom_root``, which traces its tangent solve (a ``jax.jacfwd`` of the
     shooting) in every primal trace, also where nothing is differentiated."""
     t, aux = _ground_tension(*primals, opts)
-    args = primals[:6]
-    zero = (jnp.zeros_like(t), jnp.zeros_like(aux))
-    dF = jvp_nonzero(lambda a: _lumped_residual(t, *a, opts), args, tangents[:6])
-    if dF is None:
-        return (t, aux), zero
-    J = jax.jacfwd(lambda u: _lumped_residual(u, *args, opts))(t)
-    return (t, aux), (-jnp.linalg.solve(J, dF), zero[1])
+    dt = root_tangent(lambda u, *a: _lumped_residual(u, *a, opts), t, primals[:6], tangents[:6])
+    return (t, aux), (jnp.zeros_like(t) if dt is None else dt, jnp.zeros_like(aux))
 
 
 _ground_tension.defjvp(_ground_tension_jvp, symbolic_zeros=True)

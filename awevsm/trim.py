@@ -53,7 +53,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._implicit import jvp_nonzero
+from ._implicit import root_tangent
 from .aero import solve as _vsm_solve
 from .errors import InputError
 from .geometry import Kite, reference_values
@@ -606,15 +606,11 @@ def _root_jvp(options, primals, tangents):
     Linear in the tangents, so ``jax.grad`` transposes it."""
     kite, conditions, x0 = primals
     x, aux = _root(kite, conditions, options, x0)
-    zero = (jnp.zeros_like(x), jnp.zeros_like(aux))
-    dr = jvp_nonzero(
-        lambda kc: trim_residual(kc[0], kc[1], x, options), (kite, conditions), (tangents[0], tangents[1])
-    )
-    if dr is None:
-        return (x, aux), zero
     s = _scale(x0)
-    J = jax.jacfwd(lambda z: trim_residual(kite, conditions, z * s, options))(x / s)
-    return (x, aux), (-s * jnp.linalg.solve(J, dr), zero[1])
+    dz = root_tangent(
+        lambda z, k, c: trim_residual(k, c, z * s, options), x / s, (kite, conditions), tangents[:2]
+    )
+    return (x, aux), (jnp.zeros_like(x) if dz is None else s * dz, jnp.zeros_like(aux))
 
 
 _root.defjvp(_root_jvp, symbolic_zeros=True)
