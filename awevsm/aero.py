@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import _flat, vortex
+from . import _compile, _flat, _implicit, vortex
 from . import polars as _polars
 from . import wake as _wake
 from ._math import atan2, cross3, dot3
@@ -557,7 +557,7 @@ def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None,
 
 
 @partial(jax.jit, static_argnames=("options", "layout"))
-def _solve_flat(buffers, state: State, options: SolverOptions, layout, gamma0=None) -> jax.Array:
+def _solve_flat_jit(buffers, state: State, gamma0, options: SolverOptions, layout) -> jax.Array:
     """:func:`_solve_packed` on a kite and its cached geometry held as a few buffers
     (:func:`_known`, ``awevsm._flat``): at 31 panels, 41 arrays become 11 buffers (17
     arguments with the state's six, against 47)."""
@@ -565,12 +565,124 @@ def _solve_flat(buffers, state: State, options: SolverOptions, layout, gamma0=No
     return pack(_solve(kite, state, options, gamma0, geometry))
 
 
+#: The concrete solve's program, in tiers (``awevsm._compile``).
+_solve_flat = _compile.Program(_solve_flat_jit)
+
+#: Order of the state vector x of :func:`state_jacobian`: α, β, V, ρ, p̂, q̂, r̂, then
+#: the kite's controls.
+STATE_VECTOR = ("alpha", "beta", "airspeed", "rho", "p", "q", "r")
+
+
+def _state_at(x) -> State:
+    return State(alpha=x[0], beta=x[1], airspeed=x[2], rho=x[3], rates=x[4:7], controls=x[7:])
+
+
+@partial(jax.jit, static_argnames=("options", "layout"))
+def _state_jacobian_jit(buffers, x, options: SolverOptions, layout):
+    """``(pack(result), ∂pack/∂x, [S_ref, b_ref, c_ref, x_ref])`` at the state vector x
+    (:data:`STATE_VECTOR`), by ``jax.jacfwd`` through the implicit solve."""
+    kite, geometry = _flat.unpack(buffers, layout)
+
+    def f(x):
+        p = pack(_solve(kite, _state_at(x), options, None, geometry))
+        return p, p
+
+    J, value = jax.jacfwd(f, has_aux=True)(x)
+    ref = reference_values(kite, geometry[0] if isinstance(geometry, tuple) else geometry.panels)
+    return value, J, jnp.stack([ref["area"], ref["span"], ref["chord"], ref["point"][0]])
+
+
+#: One program for every first derivative of a concrete solve w.r.t. its state:
+#: :func:`awevsm.stability_derivatives`, and ``jax.grad``/``jax.jacfwd`` of
+#: :func:`solve` outside ``jit`` (:func:`_packed_ad`).
+_state_jacobian = _compile.Program(_state_jacobian_jit)
+
+
+def _host_state_vector(kite: Kite, state: State):
+    """The state vector (:data:`STATE_VECTOR`) of a concrete state with scalar fields,
+    controls filled with zeros when empty; None for any other state."""
+    n_c = len(kite.spec.control_names)
+    try:
+        head = [np.asarray(getattr(state, k), dtype=float) for k in ("alpha", "beta", "airspeed", "rho")]
+        rates, controls = np.asarray(state.rates, dtype=float), np.asarray(state.controls, dtype=float)
+    except (TypeError, jax.errors.TracerArrayConversionError, jax.errors.ConcretizationTypeError):
+        return None
+    if any(h.shape != () for h in head) or rates.shape != (3,) or controls.shape not in ((0,), (n_c,)):
+        return None
+    return np.concatenate([np.stack(head), rates, controls if controls.size else np.zeros(n_c)])
+
+
+def state_jacobian(kite: Kite, state: State, options: SolverOptions = SolverOptions()):
+    """``(packed, J, ref)`` of :func:`_state_jacobian_jit` for a concrete kite and state
+    (NumPy arrays), or None where that program does not apply (a traced or NumPy-leaved
+    kite, a batched state)."""
+    x = _host_state_vector(kite, state)
+    known = None if x is None else _known(kite, options)
+    if known is None:
+        return None
+    buffers, layout = known[1]
+    return tuple(np.asarray(a) for a in _state_jacobian(buffers, x, options=options, layout=layout))
+
+
+def _tangent_vector(kite: Kite, state: State, tangents: State):
+    """The state tangent as a vector in :data:`STATE_VECTOR` order (symbolic zeros as 0)."""
+    n_c = len(kite.spec.control_names)
+    parts = []
+    for k in ("alpha", "beta", "airspeed", "rho", "rates", "controls"):
+        t = getattr(tangents, k)
+        size = 3 if k == "rates" else n_c if k == "controls" else 1
+        if _implicit.is_zero(t) or (k == "controls" and np.shape(t) == (0,)):
+            parts.append(jnp.zeros(size))
+        else:
+            parts.append(jnp.reshape(t, (size,)).astype(float))
+    return jnp.concatenate(parts)
+
+
+@partial(jax.custom_jvp, nondiff_argnums=(3,))
+def _packed_ad(kite: Kite, state: State, gamma0, options: SolverOptions):
+    """:func:`_solve_packed` with a derivative rule that, for concrete primals (``jax.grad``
+    or ``jax.jacfwd`` of :func:`solve` called outside ``jit``), takes the tangent from
+    the compiled state Jacobian (:data:`_state_jacobian`, shared with
+    :func:`awevsm.stability_derivatives`) instead of compiling the differentiated
+    solve: J·dx, linear in the tangent, so reverse mode transposes it. Otherwise (traced
+    primals, a moving kite) the rule is the plain JVP of the solve. Γ's guess has no
+    effect on the root: its tangent is ignored, as in the solve's own rule."""
+    return _solve_packed(kite, state, options, gamma0)
+
+
+def _packed_ad_jvp(options, primals, tangents):
+    kite, state, gamma0 = primals
+    dkite, dstate, _ = tangents
+    kite_still = all(
+        _implicit.is_zero(t) for t in jax.tree_util.tree_leaves(dkite, is_leaf=_implicit.is_zero)
+    )
+    concrete = not any(
+        isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((kite, state, gamma0))
+    )
+    fast = state_jacobian(kite, state, options) if kite_still and concrete and gamma0 is None else None
+    if fast is not None:
+        value, J, _ = fast
+        return jnp.asarray(value), jnp.asarray(J) @ _tangent_vector(kite, state, dstate)
+    out = _solve_packed(kite, state, options, gamma0)
+    dout = _implicit.jvp_nonzero(
+        lambda a: _solve_packed(a[0], a[1], options, gamma0), (kite, state), (dkite, dstate)
+    )
+    return out, jnp.zeros_like(out) if dout is None else dout
+
+
+_packed_ad.defjvp(_packed_ad_jvp, symbolic_zeros=True)
+
+
 @partial(jax.jit, static_argnames=("options",))
-def _geometry(kite: Kite, options: SolverOptions):
+def _geometry_jit(kite: Kite, options: SolverOptions):
     panels = build_panels(kite)
     if options.wake == "body":
         return vortex_system(kite, options, panels)
     return panels, _induction_fixed(kite, panels, options, panels.control_points(options.model), True)
+
+
+#: It runs once per kite: it stays quick (``awevsm._compile``).
+_geometry = _compile.Program(_geometry_jit, quick_only=True)
 
 
 #: The state-independent geometry of the concrete kites solved last,
@@ -622,7 +734,7 @@ def _known(kite: Kite, options: SolverOptions):
         return hit[2]
     if not all(isinstance(x, jax.Array) and not isinstance(x, jax.core.Tracer) for x in leaves):
         return None
-    geometry = _geometry(kite, options)
+    geometry = _geometry(kite, options=options)
     arrays = jax.tree_util.tree_leaves(geometry)
     if any(isinstance(x, jax.core.Tracer) for x in arrays):
         return None  # a concrete kite inside someone's jit: the arrays belong to that trace
@@ -761,6 +873,8 @@ def solve(kite: Kite, state: State, options: SolverOptions = SolverOptions(), ga
     traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((state, gamma0)))
     geometry, flat = (None, None) if traced else (_known(kite, options) or (None, None))
     if flat is None:
+        if traced:
+            return unpack(_packed_ad(kite, state, gamma0, options))
         return unpack(_solve_packed(kite, state, options, gamma0, geometry))
     buffers, layout = flat
-    return unpack(_solve_flat(buffers, state, options, layout, gamma0))
+    return unpack(_solve_flat(buffers, state, gamma0, options=options, layout=layout))

@@ -72,7 +72,9 @@ class Sweep:
 
 
 def _solve_at(kite, state, options, alpha, gamma0):
-    st = dataclasses.replace(state, alpha=jnp.asarray(alpha, dtype=float))
+    """``gamma0`` None is the cold start Γ = 0 (the same program as a plain solve)."""
+    traced = isinstance(alpha, jax.core.Tracer)
+    st = dataclasses.replace(state, alpha=jnp.asarray(alpha, dtype=float) if traced else np.float64(alpha))
     return solve(kite, st, options, gamma0)
 
 
@@ -113,9 +115,9 @@ def sweep_alpha(
         raise InputError("max_substeps", max_substeps, "an integer ≥ 1")
     state = State.create(0.0) if state is None else state
     n = kite.spec.n_panels
-    zeros = jnp.zeros(n)
-    g_prev = zeros if gamma0 is None else jnp.asarray(gamma0, dtype=float)
-    if g_prev.shape != (n,):
+    zeros = None  # a cold start
+    g_prev = None if gamma0 is None else np.asarray(gamma0, dtype=float)
+    if g_prev is not None and g_prev.shape != (n,):
         raise InputError("gamma0", tuple(g_prev.shape), f"shape ({n},)")
     a_prev = None  # angle of the last converged point
     results, starts = [], []

@@ -50,6 +50,7 @@ __all__ = [
     "available_airfoils",
     "evaluate",
     "flap_table",
+    "lift_and_slope",
     "load_airfoil",
     "read_polar_csv",
     "read_xfoil_polar",
@@ -258,68 +259,122 @@ class PolarSet:
         )
 
 
-def _hermite(x, xt, yt, mt):
-    """C¹ cubic Hermite interpolation at scalar x of one table row."""
-    i = jnp.clip(jnp.searchsorted(xt, x, side="right") - 1, 0, xt.shape[0] - 2)
-    x0, x1 = xt[i], xt[i + 1]
+def _hermite_basis(t, slope: bool):
+    """Cubic Hermite basis (h00, h10, h01, h11) at t, or its t-derivative."""
+    t2 = t * t
+    if slope:
+        return 6 * t2 - 6 * t, 3 * t2 - 4 * t + 1, -6 * t2 + 6 * t, 3 * t2 - 2 * t
+    t3 = t2 * t
+    return 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + t, -2 * t3 + 3 * t2, t3 - t2
+
+
+def _combine(basis, h, y0, m0, y1, m1):
+    """Σ basis × (y0, h m0, y1, h m1); the basis terms (...) broadcast over a trailing field axis."""
+    b00, b10, b01, b11 = (b[..., None] for b in basis)
+    h = h[..., None]
+    return b00 * y0 + b10 * h * m0 + b01 * y1 + b11 * h * m1
+
+
+def _interp_alpha(tab, a, nf: int, slope: bool):
+    """C¹ cubic Hermite in α of packed table rows.
+
+    ``tab`` (..., M, 1 + 2 nf) holds per node [α, y_1 … y_nf, m_1 … m_nf] (values and
+    node slopes), rows increasing in α; ``a`` (...). The segment is the one that
+    ``searchsorted(α, a, "right") − 1`` clipped to [0, M − 2] names, found as the count
+    of interior nodes ≤ a: elementwise, no search loop. Returns the values (..., nf) and,
+    with ``slope``, their α-derivatives (..., nf) from the differentiated basis.
+    """
+    xt = tab[..., 0]
+    i = jnp.sum(xt[..., 1:-1] <= a[..., None], axis=-1)
+    seg = jnp.take_along_axis(tab, jnp.stack([i, i + 1], axis=-1)[..., None], axis=-2)  # (..., 2, 1 + 2 nf)
+    x0, x1 = seg[..., 0, 0], seg[..., 1, 0]
     h = x1 - x0
-    t = (x - x0) / h
-    t2, t3 = t * t, t * t * t
-    return (
-        (2 * t3 - 3 * t2 + 1) * yt[i]
-        + (t3 - 2 * t2 + t) * h * mt[i]
-        + (-2 * t3 + 3 * t2) * yt[i + 1]
-        + (t3 - t2) * h * mt[i + 1]
-    )
+    t = (a - x0) / h
+    ends = (seg[..., 0, 1 : 1 + nf], seg[..., 0, 1 + nf :], seg[..., 1, 1 : 1 + nf], seg[..., 1, 1 + nf :])
+    value = _combine(_hermite_basis(t, False), h, *ends)
+    if not slope:
+        return value, None
+    return value, _combine(_hermite_basis(t, True), h, *ends) / h[..., None]
 
 
-def _hermite_delta(d, nodes, n, W, f):
-    """Cubic Hermite in δ through the row values f (D,) at the nodes, FD slopes W @ f.
+def _interp_delta(d, nodes, n, W, f):
+    """Cubic Hermite in δ through the row values f (..., D, F) at the nodes (..., D),
+    node slopes the finite differences W @ f (W (..., D, D)).
 
     Linear extrapolation with the end slopes outside [nodes[0], nodes[n−1]]; for a
-    single row (n = 1) the value does not depend on δ.
+    single row (n = 1) the value does not depend on δ. ``d`` and ``n`` are (...).
     """
-    m = W @ f
-    j = jnp.clip(jnp.searchsorted(nodes, d, side="right") - 1, 0, jnp.maximum(n - 2, 0))
-    h = nodes[j + 1] - nodes[j]
-    t = (d - nodes[j]) / h
-    t2, t3 = t * t, t * t * t
-    herm = (
-        (2 * t3 - 3 * t2 + 1) * f[j]
-        + (t3 - 2 * t2 + t) * h * m[j]
-        + (-2 * t3 + 3 * t2) * f[j + 1]
-        + (t3 - t2) * h * m[j + 1]
+    m = jnp.einsum("...ij,...jf->...if", W, f)
+    nmax = jnp.maximum(n - 2, 0)
+    j = jnp.clip(jnp.sum(nodes <= d[..., None], axis=-1) - 1, 0, nmax)
+    pick = lambda a, k: jnp.take_along_axis(a, k[..., None, None], axis=-2)[..., 0, :]  # noqa: E731
+    node = lambda k: jnp.take_along_axis(nodes, k[..., None], axis=-1)[..., 0]  # noqa: E731
+    x0, x1 = node(j), node(j + 1)
+    h = x1 - x0
+    herm = _combine(
+        _hermite_basis((d - x0) / h, False), h, pick(f, j), pick(m, j), pick(f, j + 1), pick(m, j + 1)
     )
     last = jnp.maximum(n - 1, 0)
-    lo = f[0] + m[0] * (d - nodes[0])
-    hi = f[last] + m[last] * (d - nodes[last])
-    out = jnp.where(d < nodes[0], lo, jnp.where(d > nodes[last], hi, herm))
-    return jnp.where(n > 1, out, f[0])
+    first = jnp.zeros_like(last)
+    lo = pick(f, first) + pick(m, first) * (d - nodes[..., 0])[..., None]
+    hi = pick(f, last) + pick(m, last) * (d - node(last))[..., None]
+    out = jnp.where((d < nodes[..., 0])[..., None], lo, jnp.where((d > node(last))[..., None], hi, herm))
+    return jnp.where((n > 1)[..., None], out, f[..., 0, :])
 
 
-def _evaluate_column(polars: PolarSet, index: np.ndarray, wrapped, delta):
-    """(cl, cd, cm) of airfoil ``index[i]`` at (wrapped α_i, δ_i), before thin handling."""
+def _table(polars: PolarSet, index, rows, fields):
+    """Packed rows [α, values, slopes] of ``fields``, (..., M, 1 + 2 F), at static indices."""
+    cols = ("alpha", *fields, *("d" + f for f in fields))
+    # One gather of the stacked fields: a gather per field costs a dozen ops each.
+    return jnp.stack([getattr(polars, c) for c in cols], axis=-1)[index, rows]
+
+
+def _evaluate_column(polars: PolarSet, index: np.ndarray, wrapped, delta, fields, slope: bool):
+    """``fields`` of airfoil ``index[i]`` at (wrapped α_i, δ_i), before thin handling:
+    values (N, F) and, with ``slope``, their α-derivatives (N, F) (else None)."""
+    nf = len(fields)
     n_delta = np.asarray(polars.n_delta, dtype=int)[index]
     if delta is None or not np.any(n_delta > 1):
         rows = np.asarray(polars.zero_row, dtype=int)[index]
-        tabs = [getattr(polars, f)[index, rows] for f in ("alpha", *_FIELDS, *("d" + f for f in _FIELDS))]
+        return _interp_alpha(_table(polars, index, rows, fields), wrapped, nf, slope)
+    D = polars.alpha.shape[1]
+    tab = _table(polars, index[:, None], np.arange(D)[None, :], fields)  # (N, D, M, 1 + 2F)
+    f, df = _interp_alpha(tab, wrapped[:, None], nf, slope)  # (N, D, F)
+    if slope:
+        f = jnp.concatenate([f, df], axis=-1)  # the δ interpolation is linear in the rows
+    out = _interp_delta(delta, polars.delta[index], jnp.asarray(n_delta), polars.wdelta[index], f)
+    return (out[:, :nf], out[:, nf:]) if slope else (out, None)
 
-        def row(a, xt, cl, cd, cm, dcl, dcd, dcm):
-            return tuple(_hermite(a, xt, y, m) for y, m in ((cl, dcl), (cd, dcd), (cm, dcm)))
 
-        return jax.vmap(row)(wrapped, *tabs)
-
-    tabs = [getattr(polars, f)[index] for f in ("alpha", *_FIELDS, *("d" + f for f in _FIELDS))]
-    nodes, W = polars.delta[index], polars.wdelta[index]
-
-    def point(a, d, n, nd, Wk, xt, cl, cd, cm, dcl, dcd, dcm):
-        out = []
-        for y, m in ((cl, dcl), (cd, dcd), (cm, dcm)):
-            f = jax.vmap(lambda x, yy, mm: _hermite(a, x, yy, mm))(xt, y, m)  # (D,)
-            out.append(_hermite_delta(d, nd, n, Wk, f))
-        return tuple(out)
-
-    return jax.vmap(point)(wrapped, delta, jnp.asarray(n_delta), nodes, W, *tabs)
+def _evaluate(polars: PolarSet, index, alpha, delta, weight, fields, slope: bool):
+    """The fields of :func:`evaluate` (N, F) and, with ``slope``, their α-derivatives."""
+    index = np.asarray(index, dtype=int)
+    cols = index[:, None] if index.ndim == 1 else index
+    if cols.shape[1] == 2 and weight is None:
+        raise ValueError("evaluate: two airfoil columns need a blend weight")
+    thin_value = jnp.stack(
+        [2 * jnp.pi * alpha if f == "cl" else jnp.zeros_like(alpha) for f in fields], axis=-1
+    )
+    thin_slope = jnp.asarray([2 * np.pi if f == "cl" else 0.0 for f in fields])
+    wrapped = jnp.mod(alpha + jnp.pi, 2 * jnp.pi) - jnp.pi
+    results = []
+    for c in range(cols.shape[1]):
+        idx = cols[:, c]
+        thin = polars.thin[idx]
+        if thin.all():  # no table to interpolate
+            results.append((thin_value, jnp.broadcast_to(thin_slope, thin_value.shape) if slope else None))
+            continue
+        v, dv = _evaluate_column(polars, idx, wrapped, delta, fields, slope)
+        if thin.any():
+            th = jnp.asarray(thin)[:, None]
+            v = jnp.where(th, thin_value, v)
+            dv = jnp.where(th, thin_slope, dv) if slope else None
+        results.append((v, dv))
+    if len(results) == 1:
+        return results[0]
+    w = jnp.asarray(np.asarray(weight, dtype=float))[:, None]
+    (a, da), (b, db) = results
+    return (1 - w) * a + w * b, ((1 - w) * da + w * db) if slope else None
 
 
 def evaluate(polars: PolarSet, index, alpha: jax.Array, delta=None, weight=None):
@@ -338,30 +393,16 @@ def evaluate(polars: PolarSet, index, alpha: jax.Array, delta=None, weight=None)
     Returns:
         ``(cl, cd, cm)``, each (N,).
     """
-    index = np.asarray(index, dtype=int)
-    cols = index[:, None] if index.ndim == 1 else index
-    if cols.shape[1] == 2 and weight is None:
-        raise ValueError("evaluate: two airfoil columns need a blend weight")
-    wrapped = jnp.mod(alpha + jnp.pi, 2 * jnp.pi) - jnp.pi
-    results = []
-    for c in range(cols.shape[1]):
-        idx = cols[:, c]
-        thin = polars.thin[idx]
-        if thin.all():  # no table to interpolate
-            zero = jnp.zeros_like(alpha)
-            results.append((2 * jnp.pi * alpha, zero, zero))
-            continue
-        cl, cd, cm = _evaluate_column(polars, idx, wrapped, delta)
-        if thin.any():
-            th = jnp.asarray(thin)
-            cl = jnp.where(th, 2 * jnp.pi * alpha, cl)
-            cd = jnp.where(th, 0.0, cd)
-            cm = jnp.where(th, 0.0, cm)
-        results.append((cl, cd, cm))
-    if len(results) == 1:
-        return results[0]
-    w = jnp.asarray(np.asarray(weight, dtype=float))
-    return tuple((1 - w) * a + w * b for a, b in zip(results[0], results[1], strict=True))
+    v, _ = _evaluate(polars, index, alpha, delta, weight, _FIELDS, False)
+    return v[:, 0], v[:, 1], v[:, 2]
+
+
+def lift_and_slope(polars: PolarSet, index, alpha: jax.Array, delta=None, weight=None):
+    """``(c_l, ∂c_l/∂α)`` at each panel, each (N,): :func:`evaluate`'s c_l and the
+    α-derivative of the same interpolant in closed form (the Newton Jacobian's slope),
+    in one pass. Arguments as :func:`evaluate`."""
+    v, dv = _evaluate(polars, index, alpha, delta, weight, ("cl",), True)
+    return v[:, 0], dv[:, 0]
 
 
 # --------------------------------------------------------------------------- files

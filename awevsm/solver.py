@@ -138,8 +138,7 @@ def _target(static: _Static, U, theta):
     uz = dot3(U, z_hat)
     alpha = atan2(uz, ux)
     delta = theta.get("delta")  # flap deflection per panel (polar controls), or None
-    cl_fn = lambda a: _polars.evaluate(theta["polars"], static.index, a, delta, static.weight)[0]  # noqa: E731
-    cl, dcl = jax.jvp(cl_fn, (alpha,), (jnp.ones_like(alpha),))
+    cl, dcl = _polars.lift_and_slope(theta["polars"], static.index, alpha, delta, static.weight)
     cl = cl + theta["delta_cl"]
     u2 = ux * ux + uz * uz
     k = chord / v_perp

@@ -37,7 +37,8 @@ from functools import partial
 import jax
 import numpy as np
 
-from .aero import Result, _solve, reference_inverse, solve_shared
+from . import _compile
+from .aero import Result, _solve, reference_inverse, solve, solve_shared
 from .errors import InputError
 from .geometry import Kite
 from .solver import SolverOptions
@@ -197,7 +198,18 @@ def _vmapped(kite: Kite, states: State, params: dict, gamma0, options: SolverOpt
     return jax.vmap(one)(states, params, gamma0)
 
 
-_solve_chunk = jax.jit(_vmapped, static_argnames=("options",))
+def _vmapped_positional(kite, states, params, gamma0, options):
+    return _vmapped(kite, states, params, gamma0, options)
+
+
+#: The chunk's program for concrete calls, in tiers (``awevsm._compile``).
+_solve_chunk = _compile.Program(jax.jit(_vmapped_positional, static_argnames=("options",)))
+
+#: Batches of at most this many points on one device are solved point by point with
+#: :func:`awevsm.solve`'s program instead of a batched one: compiling the batched
+#: program costs as much as solving some thousand points one by one, and the
+#: single-point program is usually compiled already (benchmarks/bench_first_call.py).
+LOOP_POINTS = 256
 
 
 @partial(jax.jit, static_argnames=("options", "mesh"))
@@ -322,6 +334,8 @@ class _Runner:
         """
         n = flat["states"].alpha.shape[0]
         c = self.chunk_for(n) if c is None else c
+        if self.j_inv is None and not self.multi and n <= LOOP_POINTS:
+            return self._loop(flat, keep, report, c)
         parts = []
         for lo in range(0, n, c):
             m = min(c, n - lo)
@@ -340,7 +354,9 @@ class _Runner:
                     self.kite, piece["states"], piece["params"], piece["gamma0"], self.options, self.mesh
                 )
             else:
-                out = _solve_chunk(self.kite, piece["states"], piece["params"], piece["gamma0"], self.options)
+                out = _solve_chunk(
+                    self.kite, piece["states"], piece["params"], piece["gamma0"], options=self.options
+                )
             out = self._get(keep(out))
             parts.append(jax.tree_util.tree_map(lambda x, m=m: np.asarray(x)[:m], out))
             if report and self.progress is not None:
@@ -356,6 +372,26 @@ class _Runner:
                 again = self._newton().run(_pick(flat, bad), keep, c, report=False)
                 out = _put_at(jax.tree_util.tree_map(np.array, out), bad, again)
         return out
+
+    def _loop(self, flat: dict, keep: Callable[[Result], Result], report: bool, c: int) -> Result:
+        """The points of ``flat`` one by one through :func:`awevsm.solve` (its compiled
+        program and geometry cache); the same result as the batched program. Progress
+        is reported every ``c`` points, as the batched path does per chunk."""
+        n = flat["states"].alpha.shape[0]
+        params = jax.tree_util.tree_map(
+            jax.numpy.asarray, flat["params"]
+        )  # concrete jax leaves: cached geometry
+        out = []
+        for i in range(n):
+            state = _pick(flat["states"], i)
+            kite = self.kite.replace(**_pick(params, i)) if params else self.kite
+            g0 = None if flat["gamma0"] is None else flat["gamma0"][i]
+            g0 = None if g0 is not None and not np.any(g0) else g0  # Γ = 0 is the cold start
+            r = keep(solve(kite, state, self.options, g0))
+            out.append(jax.tree_util.tree_map(np.asarray, r))
+            if report and self.progress is not None and ((i + 1) % c == 0 or i + 1 == n):
+                self.progress((i + 1) % c or c)
+        return jax.tree_util.tree_map(lambda *x: np.stack(x), *out)
 
     def _newton(self) -> _Runner:
         twin = copy.copy(self)

@@ -53,6 +53,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import _compile
 from ._implicit import root_tangent
 from .aero import solve as _vsm_solve
 from .errors import InputError
@@ -73,6 +74,7 @@ __all__ = [
     "initial_guess",
     "trim_sensitivities",
     "levenberg_marquardt",
+    "host_levenberg_marquardt",
     "linear_stability",
     "Stability",
     "scale_surface_area",
@@ -512,10 +514,15 @@ _guess_jit = jax.jit(_guess, static_argnames=("options",))
 # --------------------------------------------------------------------- solve
 
 
+_SCALE_FLOOR = np.array([1.0, 1.0, 1e-6, 0.1, 0.1, 0.1])
+
+
 def _scale(x0):
+    """The unknowns' scales: |x0| with a floor, 0.1 for the controls' ΔC_L."""
+    if isinstance(x0, np.ndarray):  # the host loop
+        return np.concatenate([np.maximum(np.abs(x0[:3]), _SCALE_FLOOR[:3]), _SCALE_FLOOR[3:]])
     s = jnp.abs(x0)
-    floor = jnp.array([1.0, 1.0, 1e-6, 0.1, 0.1, 0.1])
-    return jax.lax.stop_gradient(jnp.maximum(s, floor).at[3:].set(0.1))
+    return jax.lax.stop_gradient(jnp.maximum(s, _SCALE_FLOOR).at[3:].set(0.1))
 
 
 #: Levenberg–Marquardt's initial damping μ₀ = τ · max diag(JᵀJ): small, so that near
@@ -550,38 +557,53 @@ def levenberg_marquardt(fun, z0, max_iter: int, tol: float):
     rj = jax.jacfwd(r_and_r, has_aux=True)  # (J, r) from one trace of fun
 
     def cond(c):
-        z, r, _, _, _, _, k = c
-        return (k <= max_iter) & ((k == 0) | (jnp.max(jnp.abs(r)) > tol))
+        return _lm_continue(jnp, c, max_iter, tol)
 
     def body(c):
-        z, r, J, mu, nu, trial, k = c
-        Jt, rt = rj(trial)
-        g = J.T @ r
-        step = trial - z
-        first = k == 0
-        # The first evaluation has no step to rate; 1 keeps its ratio finite (debug_nans).
-        den = jnp.where(first, 1.0, 0.5 * step @ (mu * step - g))
-        gain = 0.5 * (jnp.sum(r * r) - jnp.sum(rt * rt)) / den
-        keep = first | (jnp.isfinite(gain) & (gain > 0.0) & jnp.all(jnp.isfinite(rt)))
-        z, r, J = (jnp.where(keep, new, old) for new, old in ((trial, z), (rt, r), (Jt, J)))
-        jtj = J.T @ J
-        mu = jnp.where(
-            first,
-            _LM_TAU * jnp.max(jnp.diag(jtj)),
-            jnp.where(
-                keep,
-                mu * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
-                jnp.minimum(mu * nu, _LM_FACTOR_MAX),
-            ),
-        )
-        nu = jnp.where(keep, 2.0, jnp.minimum(2.0 * nu, _LM_FACTOR_MAX))
-        trial = z - jnp.linalg.solve(jtj + mu * jnp.eye(n), J.T @ r)
-        return z, r, J, mu, nu, trial, k + 1
+        Jt, rt = rj(c[5])
+        return _lm_update(jnp, c, rt, Jt)[0]
 
     zeros = jnp.zeros(n)
     init = (z0, zeros, jnp.zeros((n, n)), jnp.asarray(0.0), jnp.asarray(2.0), z0, jnp.asarray(0))
     z, r, _, _, _, _, k = jax.lax.while_loop(cond, body, init)
     return z, jnp.stack([jnp.max(jnp.abs(r)), (k - 1).astype(float)])
+
+
+def _lm_continue(xp, c, max_iter, tol):
+    """Whether :func:`levenberg_marquardt` evaluates another trial point."""
+    r, k = c[1], c[6]
+    return (k <= max_iter) & ((k == 0) | (xp.max(xp.abs(r)) > tol))
+
+
+def _lm_update(xp, c, rt, Jt):
+    """One Levenberg–Marquardt update from the state ``c = (z, r, J, μ, ν, trial, k)``
+    and the residual ``rt`` and Jacobian ``Jt`` at the trial point; returns the next
+    state and whether the trial was kept. ``xp`` is ``jax.numpy`` (the traced loop) or
+    ``numpy`` (:func:`_host_lm`): the same arithmetic on the host."""
+    z, r, J, mu, nu, trial, k = c
+    n = z.shape[0]
+    g = J.T @ r
+    step = trial - z
+    first = k == 0
+    # The first evaluation has no step to rate; 1 keeps its ratio finite (debug_nans).
+    den = xp.where(first, 1.0, 0.5 * step @ (mu * step - g))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        gain = 0.5 * (xp.sum(r * r) - xp.sum(rt * rt)) / den
+    keep = first | (xp.isfinite(gain) & (gain > 0.0) & xp.all(xp.isfinite(rt)))
+    z, r, J = (xp.where(keep, new, old) for new, old in ((trial, z), (rt, r), (Jt, J)))
+    jtj = J.T @ J
+    mu = xp.where(
+        first,
+        _LM_TAU * xp.max(xp.diag(jtj)),
+        xp.where(
+            keep,
+            mu * xp.maximum(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3),
+            xp.minimum(mu * nu, _LM_FACTOR_MAX),
+        ),
+    )
+    nu = xp.where(keep, 2.0, xp.minimum(2.0 * nu, _LM_FACTOR_MAX))
+    trial = z - xp.linalg.solve(jtj + mu * xp.eye(n), J.T @ r)
+    return (z, r, J, mu, nu, trial, k + 1), keep
 
 
 @partial(jax.custom_jvp, nondiff_argnums=(2,))
@@ -616,25 +638,113 @@ def _root_jvp(options, primals, tangents):
 _root.defjvp(_root_jvp, symbolic_zeros=True)
 
 
+def _summary(b: dict) -> dict:
+    """The terms of :func:`trim_breakdown` that a :class:`TrimResult` holds."""
+    res, st = b["aero"], b["state"]
+    return dict(
+        r=b["r"], forces=b["forces"], moments=b["moments"], alpha=st.alpha, beta=st.beta,
+        airspeed=st.airspeed, omega=b["omega"], rates=st.rates, controls=b["controls"],
+        coefficients=res.coefficients(), ground_distance=b["ground_distance"],
+        tether_tension=b["tether_tension"], tether_positions=b["tether_positions"],
+        aero_converged=res.status.converged, tether_converged=b["tether_converged"],
+    )  # fmt: skip
+
+
+def _result(xp, x, summary: dict, steps, x0, options: TrimOptions) -> TrimResult:
+    """The :class:`TrimResult` at the root ``x`` from its :func:`_summary`; ``xp`` is
+    ``jax.numpy`` (traced) or ``numpy`` (the host loop)."""
+    resid = xp.max(xp.abs(summary["r"]))
+    converged = (
+        (resid <= options.tol)
+        & summary["aero_converged"]
+        & summary["tether_converged"]
+        & xp.all(xp.isfinite(x))
+    )
+    rest = {k: v for k, v in summary.items() if k != "r"}
+    return TrimResult(
+        x=x, converged=converged, residual=resid, residual_vector=summary["r"],
+        iterations=xp.asarray(steps).astype(xp.int32), guess=x0, **rest,
+    )  # fmt: skip
+
+
 @partial(jax.jit, static_argnames=("options",))
 def _trim(kite, conditions, options, x0):
     x0 = jnp.where(jnp.isnan(x0), _guess(kite, conditions, options), x0)
     x, aux = _root(kite, conditions, options, x0)
     aux = jax.lax.stop_gradient(aux)
-    b = trim_breakdown(kite, conditions, x, options)
-    res, st = b["aero"], b["state"]
-    resid = jnp.max(jnp.abs(b["r"]))
-    converged = (
-        (resid <= options.tol) & res.status.converged & b["tether_converged"] & jnp.all(jnp.isfinite(x))
-    )
-    return TrimResult(
-        x=x, converged=converged, residual=resid, residual_vector=b["r"],
-        iterations=aux[1].astype(jnp.int32), forces=b["forces"], moments=b["moments"],
-        alpha=st.alpha, beta=st.beta, airspeed=st.airspeed, omega=b["omega"], rates=st.rates,
-        controls=b["controls"], coefficients=res.coefficients(), ground_distance=b["ground_distance"],
-        tether_tension=b["tether_tension"], tether_positions=b["tether_positions"],
-        aero_converged=res.status.converged, tether_converged=b["tether_converged"], guess=x0,
-    )  # fmt: skip
+    return _result(jnp, x, _summary(trim_breakdown(kite, conditions, x, options)), aux[1], x0, options)
+
+
+def _evaluate_impl(kite, conditions, x, p, options, tail):
+    """``(x, ∂r/∂x, ∂r/∂p, summary)`` at the unknowns x (6,), NaN: the default guess,
+    with ``p`` a dict of :data:`SENSITIVITY_PARAMETERS` values applied to the kite and
+    conditions ({} for none). One program serves every iteration of the host loop
+    (:func:`_host_lm`): the residual, its ``jax.jacfwd`` and the balance's terms in one
+    evaluation; the guess runs only when asked for (``lax.cond``)."""
+    guess = jax.lax.cond(jnp.any(jnp.isnan(x)), lambda: _guess(kite, conditions, options), lambda: x)
+    x = jnp.where(jnp.isnan(x), guess, x)
+
+    def r(x, p):
+        k, c = kite, conditions
+        for n, v in p.items():
+            k, c = _apply(k, c, n, v, tail)
+        b = trim_breakdown(k, c, x, options)
+        return b["r"], _summary(b)
+
+    (Jx, Jp), summary = jax.jacfwd(r, argnums=(0, 1), has_aux=True)(x, p)
+    return x, Jx, Jp, summary
+
+
+#: The host loop's one program, in tiers (``awevsm._compile``).
+_evaluate = _compile.Program(jax.jit(_evaluate_impl, static_argnames=("options", "tail")))
+
+
+def host_levenberg_marquardt(evaluate, z0, max_iter: int, tol: float):
+    """:func:`levenberg_marquardt` run on the host: ``evaluate(z)`` returns
+    ``(r, J, extra)`` as NumPy arrays (r and ∂r/∂z at z, and anything else computed
+    there); the updates are :func:`_lm_update` in NumPy, so the iterates are the traced
+    loop's to rounding. Returns ``(z, [‖r‖∞, steps], extra)``, ``extra`` at the kept
+    point. ``z0`` may be given as ``(z0, (r, J, extra))`` when its evaluation is known."""
+    if isinstance(z0, tuple):
+        z0, trial = z0
+    else:
+        trial = evaluate(z0)
+    n = z0.shape[0]
+    c = (z0, np.zeros(n), np.zeros((n, n)), 0.0, 2.0, z0, 0)
+    kept = trial
+    while _lm_continue(np, c, max_iter, tol):
+        if c[6] > 0:
+            trial = evaluate(c[5])
+        try:
+            c, keep = _lm_update(np, c, trial[0], trial[1])
+        except np.linalg.LinAlgError:  # a singular step: the traced loop's would be NaN
+            break
+        if keep:
+            kept = trial
+    return c[0], np.array([np.max(np.abs(c[1])), float(c[6] - 1)]), kept[2]
+
+
+def _host_lm(kite, conditions, options: TrimOptions, x0, p: dict, tail: str = "ht"):
+    """The trim for concrete inputs: :func:`host_levenberg_marquardt` around one call
+    of :data:`_evaluate` per iteration, on the unknowns scaled as :func:`_root` scales
+    them. Returns ``(result, ∂r/∂x, ∂r/∂p)`` at the root. The first trim then compiles
+    one residual-and-Jacobian program instead of a loop that holds it, and the same
+    program (with ``p``) gives trim sensitivities (benchmarks/results/first_call.md)."""
+
+    def evaluate_x(x):
+        x, Jx, Jp, summary = _evaluate(kite, conditions, x, p, options=options, tail=tail)
+        return np.asarray(x), np.asarray(Jx), jax.device_get(Jp), jax.device_get(summary)
+
+    x_start, Jx, Jp, summary = evaluate_x(np.asarray(x0, dtype=float))
+    s = _scale(x_start)
+
+    def evaluate(z):
+        _, Jx, Jp, summary = evaluate_x(z * s)
+        return summary["r"], Jx * s[None, :], (Jx, Jp, summary)
+
+    start = (x_start / s, (summary["r"], Jx * s[None, :], (Jx, Jp, summary)))
+    z, aux, (Jx, Jp, summary) = host_levenberg_marquardt(evaluate, start, options.max_iter, options.tol)
+    return _result(np, z * s, summary, aux[1], x_start, options), Jx, Jp
 
 
 def trim(
@@ -649,10 +759,18 @@ def trim(
     """
     _control_indices(kite, options)
     mass_properties(kite)
-    x0 = jnp.full(6, jnp.nan) if guess is None else jnp.asarray(guess, dtype=float)
+    traced = _traced(kite, conditions, guess)
+    xp = jnp if traced else np  # concrete: NumPy, no eager XLA dispatch
+    x0 = xp.full(6, np.nan) if guess is None else xp.asarray(guess, dtype=float)
     if x0.shape != (6,):
         raise InputError("guess", tuple(x0.shape), "six values " + ", ".join(UNKNOWNS))
-    return _trim(kite, *_effective(conditions, options), x0)
+    if traced:
+        return _trim(kite, *_effective(conditions, options), x0)
+    return _host_lm(kite, *_effective(conditions, options), x0, {})[0]
+
+
+def _traced(*trees) -> bool:
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(trees))
 
 
 # --------------------------------------------------------------------- sensitivities
@@ -745,8 +863,14 @@ def trim_sensitivities(
     _control_indices(kite, options)
     mass_properties(kite)
     p0 = {n: parameter_value(kite, conditions, n, tail) for n in parameters}
-    base = trim(kite, conditions, options)
-    Jx, _, dx, _ = _ift(kite, *_effective(conditions, options), base.x, p0, tail)
+    if _traced(kite, conditions, p0):
+        base = trim(kite, conditions, options)
+        Jx, _, dx, _ = _ift(kite, *_effective(conditions, options), base.x, p0, tail)
+        return {**dx, "trim": base, "jacobian": Jx}
+    # Concrete: the host loop's program carries ∂r/∂p too, so one program gives the
+    # trim and its sensitivities (the same formula as _ift, at the same root).
+    base, Jx, Jp = _host_lm(kite, *_effective(conditions, options), np.full(6, np.nan), p0, tail)
+    dx = {n: -np.linalg.solve(Jx, J.reshape(6, -1)).reshape(J.shape) for n, J in Jp.items()}
     return {**dx, "trim": base, "jacobian": Jx}
 
 
@@ -754,7 +878,11 @@ def residual_jacobian(kite: Kite, conditions: TrimConditions, x, options: TrimOp
     """∂r/∂x (6, 6) of the scaled residual at the unknowns ``x`` (``jax.jacfwd``
     through the VSM and the tether)."""
     _control_indices(kite, options)
-    return _ift(kite, *_effective(conditions, options), jnp.asarray(x, dtype=float), {}, "ht")[0]
+    if _traced(kite, conditions, x):
+        x = jnp.asarray(x, dtype=float)
+        return _ift(kite, *_effective(conditions, options), x, {}, "ht")[0]
+    c_eff, o_eff = _effective(conditions, options)
+    return np.asarray(_evaluate(kite, c_eff, np.asarray(x), {}, options=o_eff, tail="ht")[1])
 
 
 @partial(jax.jit, static_argnames=("options", "tail"))

@@ -54,8 +54,7 @@ _SETUP_SOLVE = (
     "st = awevsm.State.create(alpha=np.deg2rad(5.0), airspeed=40.0)\n"
 )
 _SETUP_TRIM = _SETUP_SOLVE + (
-    "from awevsm import trim as T\n"
-    "cond = T.TrimConditions.create(kite, wind=15.0)\n"
+    "from awevsm import trim as T\ncond = T.TrimConditions.create(kite, wind=15.0)\n"
 )
 ROWS = {
     "solve": (_SETUP_SOLVE, "float(awevsm.solve(kite, st).CL)"),
@@ -64,7 +63,10 @@ ROWS = {
         "float(jax.grad(lambda a: awevsm.solve(kite, awevsm.State(alpha=a, airspeed=40.0)).CL)(0.0873))",
     ),
     "stability": (_SETUP_SOLVE, "awevsm.stability_derivatives(kite, st)"),
-    "sweep": (_SETUP_SOLVE, "awevsm.sweep(kite, awevsm.grid(alpha=np.deg2rad(np.linspace(0, 10, 11)), airspeed=40.0))"),
+    "sweep": (
+        _SETUP_SOLVE,
+        "awevsm.sweep(kite, awevsm.grid(alpha=np.deg2rad(np.linspace(0, 10, 11)), airspeed=40.0))",
+    ),
     "trim": (_SETUP_TRIM, "float(T.trim(kite, cond, T.TrimOptions()).x[0])"),
     "trim_sensitivities": (
         _SETUP_TRIM,
@@ -78,7 +80,7 @@ CLI_ROWS = {
     "cli: trim megawes": ["trim", "megawes"],
 }
 
-_CHILD = r'''
+_CHILD = r"""
 import os, sys, time, json, collections, glob
 t_start = time.perf_counter()
 import jax
@@ -122,7 +124,7 @@ for name, setup, call in spec:
         "compile": ev["backend_compile_duration"], "progs": n_prog[0], "ops": ops,
     }
 print("BENCH_JSON" + json.dumps(out))
-'''
+"""
 
 
 def _run_child(python: str, src: Path, rows: list[str], cache: str | None, dump: str | None) -> dict:
@@ -133,10 +135,12 @@ def _run_child(python: str, src: Path, rows: list[str], cache: str | None, dump:
     if dump:
         env["BENCH_DUMP"] = dump
     spec = json.dumps([(r, *ROWS[r]) for r in rows])
-    p = subprocess.run([python, "-c", _CHILD, spec], env=env, capture_output=True, text=True, cwd=tempfile.gettempdir())
+    p = subprocess.run(
+        [python, "-c", _CHILD, spec], env=env, capture_output=True, text=True, cwd=tempfile.gettempdir()
+    )
     for line in p.stdout.splitlines():
         if line.startswith("BENCH_JSON"):
-            return json.loads(line[len("BENCH_JSON"):])
+            return json.loads(line[len("BENCH_JSON") :])
     raise RuntimeError(f"child failed ({rows}):\n{p.stderr[-3000:]}")
 
 
@@ -200,7 +204,12 @@ def measure(sides: dict[str, tuple[str, Path]], rows: list[str], reps: int, cli:
     if validate:  # once: minutes per run
         for side, (py, src) in sides.items():
             with tempfile.TemporaryDirectory() as out:
-                add(side, "cli: validate (no cache)", "total", _run_cli(py, src, ["validate", "--out", out], None))
+                add(
+                    side,
+                    "cli: validate (no cache)",
+                    "total",
+                    _run_cli(py, src, ["validate", "--out", out], None),
+                )
             log(f"  {side:9s} validate {res[side]['cli: validate (no cache)']['total'][-1]:.1f} s")
     return {s: {row: {k: _median(v) for k, v in d.items()} for row, d in rs.items()} for s, rs in res.items()}
 
@@ -214,7 +223,9 @@ def _fmt(x, digits=2):
 def table(res: dict, sides: list[str]) -> list[str]:
     """One row per entry point; per side the first call, its cache hit and its compile
     time, then the last side's breakdown."""
-    head = "| entry point | " + " | ".join(f"{s}: {c}" for s in sides for c in ("first [s]", "hit [s]", "compile [s]"))
+    head = "| entry point | " + " | ".join(
+        f"{s}: {c}" for s in sides for c in ("first [s]", "hit [s]", "compile [s]")
+    )
     head += f" | {sides[-1]}: trace [s] | lower [s] | programs | StableHLO ops |"
     if len(sides) > 1:
         head += f" | {sides[0]}: StableHLO ops |"
@@ -245,7 +256,9 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", help="git ref to run side by side (a temporary worktree)")
     ap.add_argument("--baseline-python", default=sys.executable)
     ap.add_argument("--no-cli", action="store_true")
-    ap.add_argument("--validate", action="store_true", help="also time `awevsm validate` without a cache (once)")
+    ap.add_argument(
+        "--validate", action="store_true", help="also time `awevsm validate` without a cache (once)"
+    )
     ap.add_argument("--write", action="store_true")
     a = ap.parse_args(argv)
     rows = [r for r in a.rows.split(",") if r]
@@ -268,7 +281,9 @@ def main(argv=None) -> int:
         res = measure(sides, rows, a.reps, not a.no_cli, a.validate, log)
     finally:
         if tmp:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp], capture_output=True)
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp], capture_output=True
+            )
     import jax
     import jaxlib
 
@@ -276,7 +291,9 @@ def main(argv=None) -> int:
         return subprocess.run([py, "-c", "import ml_dtypes; print(ml_dtypes.__version__)"], capture_output=True,
                               text=True).stdout.strip()  # fmt: skip
 
-    rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    rev = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+    )
     dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
                            capture_output=True, text=True).stdout.strip()  # fmt: skip
     lines = [

@@ -15,6 +15,11 @@ os.environ["AWEVSM_CACHE_DIR"] = "off"
 # by CI before the tests) checks the published numbers at them too.
 # AWEVSM_TEST_XLA_DEFAULTS=1 runs the tests at XLA's defaults.
 TEST_XLA_FLAG = "--xla_backend_optimization_level=0"
+# The library's own top-level programs (awevsm._compile): the quick tier only. The
+# suite compiles hundreds of programs and runs each a few times; tests/test_compile.py
+# checks the move to the optimised tier and that both tiers agree.
+if not os.environ.get("AWEVSM_TEST_XLA_DEFAULTS"):
+    os.environ.setdefault("AWEVSM_COMPILE", "quick")
 if not os.environ.get("AWEVSM_TEST_XLA_DEFAULTS") and TEST_XLA_FLAG not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {TEST_XLA_FLAG}".strip()
 

@@ -24,15 +24,18 @@ BODY = awevsm.SolverOptions(wake="body")
 
 def test_concrete_result_is_numpy_views_equal_to_the_jax_result():
     r = awevsm.solve(KITE, STATE)
-    # The Result of jax arrays, on the same (cached) geometry.
+    # The Result of jax arrays, on the same (cached) geometry. It is another program
+    # (and compiled with other options, awevsm._compile), which may round differently.
     opts = awevsm.SolverOptions()
     ref = aero._solve(KITE, STATE, opts, geometry=aero.known_geometry(KITE, opts))
+    buffer = r.__dict__["_buffer"]
     leaves, ref_leaves = jax.tree_util.tree_leaves(r), jax.tree_util.tree_leaves(ref)
     assert len(leaves) == len(ref_leaves) == 18
     for a, b in zip(leaves, ref_leaves, strict=True):
         assert isinstance(a, np.ndarray) and not a.flags.writeable
         assert a.shape == b.shape and a.dtype == b.dtype
-        np.testing.assert_array_equal(a, np.asarray(b))  # bitwise: slices of one buffer
+        assert a.dtype != np.float64 or np.shares_memory(a, buffer)  # slices of one buffer
+        np.testing.assert_allclose(a, np.asarray(b), rtol=1e-14, atol=1e-18)
     assert r.status.converged.dtype == np.bool_ and r.status.iterations.dtype == np.int32
     assert r.ac.shape == (10, 3) and r.gamma.shape == (10,)
     assert bool(r.converged) and abs(float(r.CY)) > 1e-4 and abs(float(r.Cl)) > 1e-5
@@ -158,9 +161,9 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
     # Another span, same structure: an equal layout, so no new program.
     other = wing(panels=10, dihedral_deg=4.0, span=14.0)
     r = awevsm.solve(kite, STATE)
-    size = aero._solve_flat._cache_size()
+    size = len(aero._solve_flat._entries)
     r_other = awevsm.solve(other, STATE)
-    assert aero._solve_flat._cache_size() == size
+    assert len(aero._solve_flat._entries) == size
     assert _flat.pack((other, aero.known_geometry(other, opts)))[1] == layout
     assert float(r_other.CL) > float(r.CL) + 1e-3  # larger aspect ratio: more lift slope
     # Another panel count: another layout.

@@ -7,6 +7,7 @@ subprocesses (the device count must be set before jax starts) with a timeout, so
 deadlock fails in seconds instead of hanging the suite.
 """
 
+import importlib
 import json
 import os
 import subprocess
@@ -30,6 +31,18 @@ COEFFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "CDi_ff")
 ALPHAS = np.deg2rad([-4.0, 0.0, 3.0, 7.0, 12.0])
 BETAS = np.deg2rad([0.0, 6.0])
 RATES = (0.01, -0.02, 0.03)
+
+
+SWEEP = importlib.import_module("awevsm.sweep")  # the module (awevsm.sweep is the function)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def batched_program():
+    """These tests are of the batched program: small batches too go through it here
+    (a batch of at most LOOP_POINTS otherwise loops over awevsm.solve; tested below)."""
+    old, SWEEP.LOOP_POINTS = SWEEP.LOOP_POINTS, 0
+    yield
+    SWEEP.LOOP_POINTS = old
 
 
 @pytest.fixture(scope="module")
@@ -93,6 +106,34 @@ def test_chunked_equals_single_batch_and_reports_progress(states, batch):
     lean = awevsm.sweep(KITE, states, chunk=4, distributions=False)
     assert lean.gamma is None and lean.cl is None
     np.testing.assert_array_equal(lean.CL, chunked.CL)
+
+
+def test_small_sweep_loops_over_solve_and_equals_the_batch(states, batch, monkeypatch):
+    """At most LOOP_POINTS points on one device: awevsm.solve point by point (its
+    program is reused, no batched program is compiled), with the same results and the
+    same progress reports as the batched program."""
+    monkeypatch.setattr(SWEEP, "LOOP_POINTS", 256)
+    size = len(SWEEP._solve_chunk._entries)
+    done = []
+    looped = awevsm.sweep(KITE, states, chunk=4, progress=done.append)
+    assert done == [4, 4, 2] and len(SWEEP._solve_chunk._entries) == size
+    for i, a in enumerate(ALPHAS):
+        for j, b in enumerate(BETAS):
+            r = awevsm.solve(KITE, awevsm.State.create(a, b, 20.0, rates=RATES))
+            for c in (*COEFFS, "gamma", "alpha_eff", "cl"):
+                np.testing.assert_array_equal(getattr(looped, c)[i, j], getattr(r, c), err_msg=c)
+    for c in (*COEFFS, "gamma"):
+        np.testing.assert_allclose(getattr(looped, c), getattr(batch, c), rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(looped.status.iterations, batch.status.iterations)
+    # A design sweep: each point its own kite (and geometry).
+    spans = np.array([8.0, 12.0])
+    st = awevsm.State(alpha=np.deg2rad(4.0), airspeed=20.0)
+    design = awevsm.sweep(KITE, st, params={"wing.span": spans})
+    for k, span in enumerate(spans):
+        one = awevsm.solve(
+            KITE.replace(**{"wing.span": span}), awevsm.State.create(np.deg2rad(4.0), airspeed=20.0)
+        )
+        np.testing.assert_allclose(design.CL[k], one.CL, rtol=1e-14)
 
 
 def test_design_sweep_over_span_broadcasts_against_states():

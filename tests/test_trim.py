@@ -355,3 +355,17 @@ def test_levenberg_marquardt_takes_jaxopt_steps():
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13, err_msg=f"step {k + 1}")
     zf, aux = jax.jit(lambda: T.levenberg_marquardt(fun, z0, 60, 1e-12))()
     assert float(aux[0]) <= 1e-12 and np.allclose(zf, 1.0, atol=1e-12) and 15 < int(aux[1]) < 60
+    # The host loop of concrete trims (NumPy updates around compiled evaluations): the
+    # same steps, the same stop.
+    rj = jax.jit(lambda z: (fun(z), jax.jacfwd(fun)(z)))
+
+    def evaluate(z):
+        r, J = rj(z)
+        return np.asarray(r), np.asarray(J), None
+
+    host = [T.host_levenberg_marquardt(evaluate, np.asarray(z0), k, 1e-300)[0] for k in range(1, 16)]
+    for k, (a, b) in enumerate(zip(host, ref, strict=True)):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-13, err_msg=f"host step {k + 1}")
+    zh, aux_h, _ = T.host_levenberg_marquardt(evaluate, np.asarray(z0), 60, 1e-12)
+    np.testing.assert_allclose(zh, zf, rtol=1e-12)
+    assert int(aux_h[1]) == int(aux[1])

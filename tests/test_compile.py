@@ -1,0 +1,172 @@
+"""The concrete entry points' compiled programs (awevsm._compile) and the paths that
+share them: tiers agree, a hot program moves up, one state Jacobian serves
+stability_derivatives and eager jax.grad, the host trim loop equals the traced one."""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from conftest import wing
+
+import awevsm
+from awevsm import _compile, aero
+from awevsm import trim as T
+
+KITE = wing(panels=8, dihedral_deg=4.0, sweep_deg=10.0)
+STATE = awevsm.State.create(0.08, 0.04, 25.0, 1.2, (0.02, -0.03, 0.01))
+
+
+@pytest.fixture
+def policy():
+    def set_policy(p):
+        _compile.set_compile_policy(p)
+
+    old = _compile.compile_policy()
+    yield set_policy
+    _compile.set_compile_policy(old)
+
+
+def test_quick_program_moves_up_when_hot_and_both_tiers_agree(policy):
+    """auto: quick first; after threshold calls the optimised program; the two agree to
+    rounding (≤ 1e-13 relative), and the optimised one is what 'optimised' compiles."""
+    policy("auto")
+
+    def f(x, y):
+        return jnp.sin(x) * y + jnp.cumsum(y) ** 2
+
+    prog = _compile.Program(jax.jit(f))
+    x, y = np.float64(0.3), np.linspace(0.0, 2.0, 50)
+    first = np.asarray(prog(x, y))
+    assert prog.tier(x, y) == "quick"
+    entry = next(iter(prog._entries.values()))
+    assert entry.threshold > 1  # ski rental: compile time / run time calls, times R
+    entry.threshold = 3  # the measured threshold depends on the machine
+    for _ in range(3):
+        prog(x, y)
+    assert prog.tier(x, y) == "optimised"
+    np.testing.assert_allclose(np.asarray(prog(x, y)), first, rtol=1e-13)
+    # Another signature is another entry, quick again; the first is kept.
+    assert prog.tier(x, y[:10]) is None
+    prog(x, y[:10])
+    assert prog.tier(x, y[:10]) == "quick" and prog.tier(x, y) == "optimised"
+    policy("optimised")
+    direct = _compile.Program(jax.jit(f))
+    direct(x, y)
+    assert direct.tier(x, y) == "optimised"
+    with pytest.raises(awevsm.InputError, match="policy"):
+        _compile.set_compile_policy("fast")
+
+
+def test_solve_in_both_tiers_agrees(policy):
+    policy("quick")
+    aero._GEOMETRY_CACHE.clear()
+    quick = awevsm.solve(KITE, STATE)
+    buffers, layout = aero._known(KITE, awevsm.SolverOptions())[1]
+    assert (
+        aero._solve_flat.tier(buffers, STATE, None, options=awevsm.SolverOptions(), layout=layout) == "quick"
+    )
+    optimised = aero._solve_flat_jit.lower(
+        buffers, STATE, None, options=awevsm.SolverOptions(), layout=layout
+    )
+    packed = optimised.compile(_compile.OPTIMISED)(buffers, STATE, None)
+    np.testing.assert_allclose(aero.unpack(np.asarray(packed)).gamma, quick.gamma, rtol=1e-13, atol=1e-15)
+
+
+def test_eager_grad_uses_the_state_jacobian_and_equals_traced_ad():
+    """jax.grad / jax.jacfwd of solve outside jit take the compiled state Jacobian;
+    inside jit the plain JVP of the solve: the same derivatives, and both equal central
+    differences."""
+    opts = awevsm.SolverOptions()
+
+    def cl(a, v=25.0):
+        return awevsm.solve(KITE, awevsm.State(alpha=a, beta=0.04, airspeed=v, rho=1.2, rates=STATE.rates)).CL
+
+    size = len(aero._state_jacobian._entries)
+    eager = float(jax.grad(cl)(0.08))
+    assert len(aero._state_jacobian._entries) >= max(size, 1)
+    traced = float(jax.jit(jax.grad(cl))(0.08))
+    np.testing.assert_allclose(eager, traced, rtol=1e-12)
+    h = 1e-6
+    np.testing.assert_allclose(eager, (float(cl(0.08 + h)) - float(cl(0.08 - h))) / (2 * h), rtol=1e-6)
+
+    # Forward mode, several state directions, against the traced Jacobian.
+    def coeffs(x):
+        r = awevsm.solve(KITE, awevsm.State(alpha=x[0], beta=x[1], airspeed=x[2], rho=1.2, rates=x[3:6]))
+        return jnp.stack([r.CL, r.CD, r.CY, r.Cl, r.Cm, r.Cn])
+
+    x0 = jnp.array([0.08, 0.04, 25.0, 0.02, -0.03, 0.01])
+    np.testing.assert_allclose(
+        jax.jacfwd(coeffs)(x0), jax.jit(jax.jacfwd(coeffs))(x0), rtol=1e-10, atol=1e-13
+    )
+    # A moving kite (a design gradient) takes the plain rule.
+    span = lambda s: awevsm.solve(KITE.replace(**{"wing.span": s}), STATE).CL  # noqa: E731
+    d = float(jax.grad(span)(10.0))
+    np.testing.assert_allclose(d, (float(span(10.0 + 1e-5)) - float(span(10.0 - 1e-5))) / 2e-5, rtol=1e-6)
+    # The stability derivatives come from the same program.
+    sd = awevsm.stability_derivatives(KITE, STATE, opts)
+    assert len(aero._state_jacobian._entries) >= 1
+    np.testing.assert_allclose(sd.body[0 + 3, 0], jax.jacfwd(coeffs)(x0)[3, 0], rtol=1e-10)
+
+
+def test_stability_derivatives_at_nonzero_rates_hold_stability_axis_rates_fixed():
+    """The stability-axis columns, combined from the body-rate Jacobian, equal a direct
+    jacfwd in which the stability-axis rates (p̂′, r̂′) are held fixed while α varies,
+    at the same flight condition, host and traced paths alike."""
+    d = awevsm.stability_derivatives(KITE, STATE)
+    a0, (p, q, r) = float(STATE.alpha), np.asarray(STATE.rates)
+    ps, rs = (
+        p * np.cos(a0) + r * np.sin(a0),
+        -p * np.sin(a0) + r * np.cos(a0),
+    )  # the same rates, stability axes
+
+    def stab(x):
+        a, b, pp, qq, rr = x
+        body = jnp.stack([pp * jnp.cos(a) - rr * jnp.sin(a), qq, pp * jnp.sin(a) + rr * jnp.cos(a)])
+        res = awevsm.solve(KITE, dataclasses.replace(STATE, alpha=a, beta=b, rates=body))
+        return jnp.stack([res.CL, res.CD, res.CY, res.Cl_s, res.Cm, res.Cn_s])
+
+    direct = jax.jit(jax.jacfwd(stab))(jnp.array([a0, float(STATE.beta), ps, q, rs]))
+    np.testing.assert_allclose(d.stability, direct, rtol=1e-10, atol=1e-12)
+    traced = jax.jit(lambda s: awevsm.stability_derivatives(KITE, s).stability)(STATE)
+    np.testing.assert_allclose(traced, d.stability, rtol=1e-10, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def trim_case():
+    kite = awevsm.load_kite("megawes")
+    surfs = tuple(
+        dataclasses.replace(s, panels=p) for s, p in zip(kite.spec.surfaces, (10, 6, 4), strict=True)
+    )
+    kite = dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
+    return kite, T.TrimConditions.create(kite, wind=15.0)
+
+
+@pytest.mark.slow
+def test_host_trim_loop_equals_the_traced_loop(trim_case):
+    """Concrete trims run Levenberg–Marquardt on the host around one compiled evaluation;
+    under jit the traced loop runs: the same iterations and root to rounding. (The host
+    loop's steps against jaxopt's: tests/test_trim.py; trim_sensitivities against
+    jax.jacfwd through the traced trim: test_autodiff_through_trim_equals_sensitivities.)"""
+    kite, cond = trim_case
+    host = T.trim(kite, cond)
+    traced = jax.jit(lambda k, c: T.trim(k, c))(kite, cond)
+    assert bool(host.converged) and bool(traced.converged)
+    assert int(host.iterations) == int(traced.iterations)
+    np.testing.assert_allclose(host.x, traced.x, rtol=1e-11)
+    np.testing.assert_allclose(host.guess, traced.guess, rtol=1e-12)
+    np.testing.assert_allclose(host.tether_tension, traced.tether_tension, rtol=1e-11)
+
+
+def test_trim_sensitivities_share_the_root_and_jacobian(trim_case):
+    kite, cond = trim_case
+    host = T.trim(kite, cond)
+    sens = T.trim_sensitivities(kite, cond, parameters=("wind",))
+    np.testing.assert_allclose(sens["trim"].x, host.x, rtol=1e-12)
+    Jx = T.residual_jacobian(kite, cond, sens["trim"].x)
+    np.testing.assert_allclose(Jx, sens["jacobian"], rtol=1e-10, atol=1e-12)
+    # dx/dW by the implicit function theorem against re-solved trims.
+    h = 1e-3
+    up, down = T.trim(kite, cond.replace(wind=15.0 + h)), T.trim(kite, cond.replace(wind=15.0 - h))
+    np.testing.assert_allclose(sens["wind"], (up.x - down.x) / (2 * h), rtol=1e-5, atol=1e-8)
