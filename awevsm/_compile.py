@@ -31,19 +31,34 @@ change in its last bits when its program moves up.
 Inside a transformation (``jit``, ``vmap``, ``grad`` …) the entry points trace the plain
 jitted function instead: compile options belong to a top-level program only, and the
 caller's program compiles with the caller's options.
+
+**Executables on disk.** JAX's persistent compilation cache still traces and lowers a
+program before it can look it up, which is most of a warm command-line call.
+:func:`set_executable_store` (called by :func:`awevsm.enable_compilation_cache`, so by
+the command line) keeps each compiled program as a serialized executable, keyed by the
+program's name, its static arguments, the structure, shapes and dtypes of its other
+arguments, the tier, the backend, the jax and jaxlib versions and a hash of awevsm's
+own source: a later process loads it without tracing. A file that fails to load is
+compiled again and replaced.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
+import pickle
+import tempfile
 import time
 from collections import OrderedDict
+from pathlib import Path
+
+import functools
 
 import jax
 import numpy as np
 
-__all__ = ["QUICK", "OPTIMISED", "Program", "set_compile_policy", "compile_policy"]
+__all__ = ["QUICK", "OPTIMISED", "Program", "set_compile_policy", "compile_policy", "set_executable_store"]
 
 QUICK = {"xla_cpu_use_fusion_emitters": False, "xla_backend_optimization_level": 0}
 OPTIMISED = {"xla_cpu_use_fusion_emitters": False}
@@ -83,6 +98,83 @@ def compile_policy() -> str:
     return _policy
 
 
+_store: Path | None = None
+_lapack_ready = False
+
+
+def set_executable_store(path: str | os.PathLike | None) -> Path | None:
+    """Keep compiled programs as serialized executables in ``path`` (None: off);
+    returns the previous directory. See the module docstring."""
+    global _store
+    old, _store = _store, (None if path is None else Path(path))
+    return old
+
+
+@functools.cache
+def _source_hash() -> str:
+    """awevsm's own source and the jax/jaxlib versions: a program compiled by other
+    code is never loaded."""
+    import jaxlib
+
+    h = hashlib.sha256(f"{jax.__version__} {jaxlib.__version__}".encode())
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _store_path(name: str, key, tier: str) -> Path:
+    tree, avals, static = key
+    dev = jax.devices()[0]
+    text = repr((name, tier, str(tree), avals, static, dev.platform, dev.device_kind, _source_hash()))
+    return _store / f"{name}-{hashlib.sha256(text.encode()).hexdigest()[:32]}.bin"
+
+
+def _register_lapack():
+    """An executable that calls LAPACK (LU) needs jaxlib's LAPACK kernels registered in
+    this process before it is loaded (it crashes otherwise); lowering a small LU
+    registers them, as tracing the program would have."""
+    global _lapack_ready
+    if not _lapack_ready:
+        jax.jit(jax.lax.linalg.lu).lower(np.eye(2))
+        _lapack_ready = True
+
+
+def _load(path: Path):
+    try:
+        payload = path.read_bytes()
+    except OSError:
+        return None
+    try:
+        from jax.experimental import serialize_executable
+
+        _register_lapack()
+        return serialize_executable.deserialize_and_load(*pickle.loads(payload))
+    except Exception:  # a damaged or incompatible file: compile again
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        return None
+
+
+def _save(path: Path, compiled) -> None:
+    try:
+        from jax.experimental import serialize_executable
+
+        payload = pickle.dumps(serialize_executable.serialize(compiled))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(payload)
+        os.replace(tmp, path)
+    except Exception:  # a store that cannot be written is no store
+        try:
+            os.unlink(tmp)
+        except (OSError, UnboundLocalError):
+            pass
+
+
 def _cpu() -> bool:
     # The options name XLA:CPU's emitters and LLVM; other backends compile as JAX does.
     return jax.default_backend() == "cpu"
@@ -93,10 +185,11 @@ def _leaf_key(x):
 
 
 class _Entry:
-    __slots__ = ("compiled", "lowered", "calls", "threshold", "tier")
+    __slots__ = ("compiled", "lowered", "calls", "threshold", "tier", "static")
 
-    def __init__(self, compiled, lowered, threshold, tier):
+    def __init__(self, compiled, lowered, threshold, tier, static=None):
         self.compiled, self.lowered, self.threshold, self.tier = compiled, lowered, threshold, tier
+        self.static = static  # to lower again: an executable loaded from the store has no lowering
         self.calls = 1
 
 
@@ -109,9 +202,10 @@ class Program:
     input (a geometry), which never moves up.
     """
 
-    def __init__(self, jitted, quick_only: bool = False):
+    def __init__(self, jitted, quick_only: bool = False, name: str | None = None):
         self.jitted = jitted
         self.quick_only = quick_only
+        self.name = name or getattr(jitted, "__name__", "program")
         self._entries: OrderedDict = OrderedDict()
 
     def __call__(self, *args, **static):
@@ -122,15 +216,26 @@ class Program:
             return self._first(key, args, static)
         entry.calls += 1
         if (
-            entry.lowered is not None
+            entry.tier == "quick"
             and _policy != "quick"
             and (entry.calls > entry.threshold or _policy == "optimised")
         ):
-            entry.compiled = entry.lowered.compile(OPTIMISED)
+            lowered = entry.lowered if entry.lowered is not None else self.jitted.lower(*args, **entry.static)
+            entry.compiled = lowered.compile(OPTIMISED)
             entry.lowered, entry.tier = None, "optimised"
         return entry.compiled(*args)
 
     def _first(self, key, args, static):
+        path = None
+        if _store is not None and _cpu():
+            tier = "optimised" if _policy == "optimised" and not self.quick_only else "quick"
+            path = _store_path(self.name, key, tier)
+            compiled = _load(path)
+            if compiled is not None:
+                # Loaded, not compiled: there is no compile time to rate, so it keeps
+                # its tier unless the policy asks for more (it is lowered again then).
+                self._keep(key, _Entry(compiled, None, math.inf, tier, static))
+                return compiled(*args)
         lowered = self.jitted.lower(*args, **static)
         if not _cpu():
             entry = _Entry(lowered.compile(), None, math.inf, "default")
@@ -145,13 +250,19 @@ class Program:
             if self.quick_only:
                 entry = _Entry(compiled, None, math.inf, "quick")
             else:
-                entry = _Entry(compiled, lowered, TIER_UP_RATIO * (t1 - t0) / max(t2 - t1, 1e-6), "quick")
-            self._store(key, entry)
+                entry = _Entry(
+                    compiled, lowered, TIER_UP_RATIO * (t1 - t0) / max(t2 - t1, 1e-6), "quick", static
+                )
+            self._keep(key, entry)
+            if path is not None:
+                _save(path, compiled)
             return out
-        self._store(key, entry)
+        self._keep(key, entry)
+        if path is not None:
+            _save(path, entry.compiled)
         return entry.compiled(*args)
 
-    def _store(self, key, entry):
+    def _keep(self, key, entry):
         self._entries[key] = entry
         while len(self._entries) > _MAX_ENTRIES:
             self._entries.popitem(last=False)

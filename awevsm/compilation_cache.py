@@ -7,6 +7,11 @@ key covers the program, the JAX and XLA versions, the flags and the device, so a
 changed kite structure, option or awevsm version compiles afresh and never reuses a
 stale program.
 
+Beside it awevsm keeps its own top-level programs as serialized executables
+(:func:`executable_store`, ``awevsm._compile``), which a later process loads without
+tracing them again: JAX's cache is consulted only after a program is traced and
+lowered, which for a warm command-line call is most of its time.
+
 The library never turns the cache on by itself (it is process-wide JAX
 configuration); :func:`enable_compilation_cache` does, and the command line calls it.
 
@@ -27,6 +32,8 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import jax
+
+from . import _compile
 
 __all__ = ["enable_compilation_cache", "default_cache_dir", "MAX_SIZE_BYTES"]
 
@@ -59,6 +66,7 @@ def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path | No
     """
     current = jax.config.jax_compilation_cache_dir
     if current:
+        _compile.set_executable_store(executable_store(current))
         return Path(current)
     target = Path(path).expanduser() if path is not None else default_cache_dir()
     if target is None:
@@ -72,4 +80,12 @@ def enable_compilation_cache(path: str | os.PathLike | None = None) -> Path | No
     jax.config.update("jax_compilation_cache_dir", str(target))
     if jax.config.jax_compilation_cache_max_size < 0:
         jax.config.update("jax_compilation_cache_max_size", MAX_SIZE_BYTES)
+    _compile.set_executable_store(executable_store(target))
     return target
+
+
+def executable_store(cache_dir: str | os.PathLike) -> Path:
+    """Where awevsm keeps its serialized executables beside JAX's cache directory
+    (``awevsm._compile``): ``<cache_dir>-executables``."""
+    p = Path(cache_dir)
+    return p.with_name(p.name + "-executables")

@@ -696,7 +696,7 @@ def _evaluate_impl(kite, conditions, x, p, options, tail):
 
 
 #: The host loop's one program, in tiers (``awevsm._compile``).
-_evaluate = _compile.Program(jax.jit(_evaluate_impl, static_argnames=("options", "tail")))
+_evaluate = _compile.Program(jax.jit(_evaluate_impl, static_argnames=("options", "tail")), name="awevsm.trim")
 
 
 def host_levenberg_marquardt(evaluate, z0, max_iter: int, tol: float):

@@ -9,7 +9,11 @@ from pathlib import Path
 import jax
 import pytest
 
-from awevsm.compilation_cache import default_cache_dir, enable_compilation_cache
+import jax.numpy as jnp
+import numpy as np
+
+from awevsm import _compile
+from awevsm.compilation_cache import default_cache_dir, enable_compilation_cache, executable_store
 
 
 @pytest.fixture
@@ -47,6 +51,7 @@ def test_jax_setting_is_kept(tmp_path, no_jax_cache_dir):
         assert not (tmp_path / "other").exists()
     finally:
         jax.config.update("jax_compilation_cache_dir", None)
+        _compile.set_executable_store(None)
 
 
 def test_unwritable_directory_gives_none(tmp_path, no_jax_cache_dir):
@@ -74,11 +79,50 @@ def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
         return json.loads(res.stdout)["points"][0]
 
     first = run()
+    store = executable_store(cache)
     entries = sorted(p.name for p in cache.iterdir())
-    # The concrete solve's program (aero._solve_flat) and the geometry's.
-    assert any(name.startswith("jit__solve_flat-") for name in entries), entries
-    assert any(name.startswith("jit__geometry-") for name in entries), entries
+    programs = sorted(p.name for p in store.iterdir())
+    # The concrete solve's program and the geometry's, as executables awevsm loads
+    # without tracing (awevsm._compile), and in JAX's cache.
+    assert any(name.startswith("awevsm.solve-") for name in programs), programs
+    assert any(name.startswith("awevsm.geometry-") for name in programs), programs
+    assert any(name.startswith("jit__solve_flat_jit-") for name in entries), entries
     second = run()
     assert sorted(p.name for p in cache.iterdir()) == entries
+    assert sorted(p.name for p in store.iterdir()) == programs
     assert second == first
     assert first["converged"] is True
+
+
+def test_executable_store_loads_what_it_saved_and_replaces_a_damaged_file(tmp_path):
+    """A program compiled once is saved; another Program object (as a new process would
+    be) loads it instead of lowering (a jitted function that counts its traces), with
+    equal results; a damaged file is compiled again and replaced."""
+    traces = []
+
+    def program():  # a new function each time: JAX's trace cache is per function
+        def f(a, b):
+            traces.append(1)
+            return jnp.linalg.solve(a, b) * 2.0  # LAPACK's LU: the registration case
+
+        return _compile.Program(jax.jit(f), name="t")
+
+    a, b = np.eye(4) + 0.1, np.arange(4.0)
+    old = _compile.set_executable_store(tmp_path)
+    try:
+        first = np.asarray(program()(a, b))
+        files = list(tmp_path.glob("t-*.bin"))
+        assert len(files) == 1 and len(traces) == 1
+        again = np.asarray(program()(a, b))
+        assert len(traces) == 1  # loaded: not traced
+        np.testing.assert_array_equal(again, first)
+        np.testing.assert_allclose(first, 2 * np.linalg.solve(a, b), rtol=1e-14)
+        files[0].write_bytes(b"not an executable")
+        third = np.asarray(program()(a, b))
+        assert len(traces) == 2 and files[0].read_bytes() != b"not an executable"
+        np.testing.assert_array_equal(third, first)
+        # Another shape is another file.
+        program()(np.eye(3), np.ones(3))
+        assert len(list(tmp_path.glob("t-*.bin"))) == 2
+    finally:
+        _compile.set_executable_store(old)
