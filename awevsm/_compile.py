@@ -44,6 +44,7 @@ compiled again and replaced.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import os
@@ -52,8 +53,6 @@ import tempfile
 import time
 from collections import OrderedDict
 from pathlib import Path
-
-import functools
 
 import jax
 import numpy as np

@@ -7,10 +7,9 @@ import sys
 from pathlib import Path
 
 import jax
-import pytest
-
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from awevsm import _compile
 from awevsm.compilation_cache import default_cache_dir, enable_compilation_cache, executable_store
