@@ -167,11 +167,26 @@ def _save(path: Path, compiled) -> None:
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
         os.replace(tmp, path)
+        _evict(path.parent)
     except Exception:  # a store that cannot be written is no store
         try:
             os.unlink(tmp)
         except (OSError, UnboundLocalError):
             pass
+
+
+#: Size limit of the executable store; the least recently written files go first.
+STORE_MAX_BYTES = 1 << 30
+
+
+def _evict(folder: Path) -> None:
+    files = sorted(folder.glob("*.bin"), key=lambda f: f.stat().st_mtime)
+    total = sum(f.stat().st_size for f in files)
+    for f in files[:-1]:
+        if total <= STORE_MAX_BYTES:
+            break
+        total -= f.stat().st_size
+        f.unlink(missing_ok=True)
 
 
 def _cpu() -> bool:

@@ -120,8 +120,14 @@ def test_executable_store_loads_what_it_saved_and_replaces_a_damaged_file(tmp_pa
         third = np.asarray(program()(a, b))
         assert len(traces) == 2 and files[0].read_bytes() != b"not an executable"
         np.testing.assert_array_equal(third, first)
-        # Another shape is another file.
+        # Another shape is another file; over the size limit the oldest goes.
         program()(np.eye(3), np.ones(3))
         assert len(list(tmp_path.glob("t-*.bin"))) == 2
+        limit, _compile.STORE_MAX_BYTES = _compile.STORE_MAX_BYTES, 1
+        try:
+            program()(np.eye(2), np.ones(2))
+        finally:
+            _compile.STORE_MAX_BYTES = limit
+        assert len(list(tmp_path.glob("t-*.bin"))) == 1
     finally:
         _compile.set_executable_store(old)
