@@ -13,6 +13,7 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
+from ._compile import compile_policy, set_compile_policy  # noqa: E402
 from .aero import Result, solve  # noqa: E402
 from .compilation_cache import enable_compilation_cache  # noqa: E402
 from .continuation import Sweep, sweep_alpha  # noqa: E402
@@ -41,6 +42,8 @@ __all__ = [
     "apply_overrides",
     "build_panels",
     "builtin_kites",
+    "compile_policy",
+    "set_compile_policy",
     "enable_compilation_cache",
     "load_kite",
     "parse_kite",

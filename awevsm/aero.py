@@ -594,7 +594,7 @@ def _state_jacobian_jit(buffers, x, options: SolverOptions, layout):
 
 #: One program for every first derivative of a concrete solve w.r.t. its state:
 #: :func:`awevsm.stability_derivatives`, and ``jax.grad``/``jax.jacfwd`` of
-#: :func:`solve` outside ``jit`` (:func:`_packed_ad`).
+#: :func:`solve` outside ``jit`` (:func:`_solve_ad`).
 _state_jacobian = _compile.Program(_state_jacobian_jit, name="awevsm.state_jacobian")
 
 
@@ -624,33 +624,49 @@ def state_jacobian(kite: Kite, state: State, options: SolverOptions = SolverOpti
     return tuple(np.asarray(a) for a in _state_jacobian(buffers, x, options=options, layout=layout))
 
 
-def _tangent_vector(kite: Kite, state: State, tangents: State):
-    """The state tangent as a vector in :data:`STATE_VECTOR` order (symbolic zeros as 0)."""
-    n_c = len(kite.spec.control_names)
+def _tangent_parts(tangents: State) -> tuple:
+    """The state tangent's fields in :data:`STATE_VECTOR` order, None for a symbolic zero
+    or an empty control tangent (the controls then enter at zero)."""
     parts = []
     for k in ("alpha", "beta", "airspeed", "rho", "rates", "controls"):
         t = getattr(tangents, k)
-        size = 3 if k == "rates" else n_c if k == "controls" else 1
-        if _implicit.is_zero(t) or (k == "controls" and np.shape(t) == (0,)):
-            parts.append(jnp.zeros(size))
-        else:
-            parts.append(jnp.reshape(t, (size,)).astype(float))
-    return jnp.concatenate(parts)
+        parts.append(None if _implicit.is_zero(t) or np.shape(t) == (0,) else t)
+    return tuple(parts)
 
 
 @partial(jax.custom_jvp, nondiff_argnums=(3,))
-def _packed_ad(kite: Kite, state: State, gamma0, options: SolverOptions):
-    """:func:`_solve_packed` with a derivative rule that, for concrete primals (``jax.grad``
-    or ``jax.jacfwd`` of :func:`solve` called outside ``jit``), takes the tangent from
-    the compiled state Jacobian (:data:`_state_jacobian`, shared with
+def _solve_ad(kite: Kite, state: State, gamma0, options: SolverOptions) -> Result:
+    """:func:`_solve_packed`'s Result, with a derivative rule that, for concrete primals
+    (``jax.grad`` or ``jax.jacfwd`` of :func:`solve` called outside ``jit``), takes the
+    tangent from the compiled state Jacobian (:data:`_state_jacobian`, shared with
     :func:`awevsm.stability_derivatives`) instead of compiling the differentiated
-    solve: J·dx, linear in the tangent, so reverse mode transposes it. Otherwise (traced
-    primals, a moving kite) the rule is the plain JVP of the solve. Γ's guess has no
-    effect on the root: its tangent is ignored, as in the solve's own rule."""
-    return _solve_packed(kite, state, options, gamma0)
+    solve: the primal comes back on the host and the tangent is J·dx in one small
+    compiled program (:func:`_jacobian_times`), linear in dx, so reverse mode
+    transposes it. Otherwise (traced primals, a moving kite) the rule is the plain JVP
+    of the solve. Γ's guess has no effect on the root: its tangent is ignored, as in
+    the solve's own rule."""
+    return unpack(_solve_packed(kite, state, options, gamma0))
 
 
-def _packed_ad_jvp(options, primals, tangents):
+@jax.jit
+def _jacobian_times(J, parts) -> Result:
+    """The tangent Result J·t, t the state tangent from :func:`_tangent_parts` (one
+    compiled program, so that eager AD dispatches one operation, and its transpose one);
+    the status has no tangent (``float0`` zeros)."""
+    n_c = J.shape[1] - 7
+    sizes = (1, 1, 1, 1, 3, n_c)
+    t = jnp.concatenate(
+        [
+            jnp.zeros(n) if p is None else jnp.reshape(p, (n,)).astype(J.dtype)
+            for p, n in zip(parts, sizes, strict=True)
+        ]
+    )
+    r = unpack(J @ t)
+    zero = np.zeros((), dtype=jax.dtypes.float0)
+    return dataclasses.replace(r, status=Status(zero, r.status.residual, zero))
+
+
+def _solve_ad_jvp(options, primals, tangents):
     kite, state, gamma0 = primals
     dkite, dstate, _ = tangents
     kite_still = all(
@@ -662,15 +678,26 @@ def _packed_ad_jvp(options, primals, tangents):
     fast = state_jacobian(kite, state, options) if kite_still and concrete and gamma0 is None else None
     if fast is not None:
         value, J, _ = fast
-        return jnp.asarray(value), jnp.asarray(J) @ _tangent_vector(kite, state, dstate)
-    out = _solve_packed(kite, state, options, gamma0)
+        return unpack(value), _jacobian_times(J, _tangent_parts(dstate))
+    out = unpack(_solve_packed(kite, state, options, gamma0))
     dout = _implicit.jvp_nonzero(
-        lambda a: _solve_packed(a[0], a[1], options, gamma0), (kite, state), (dkite, dstate)
+        lambda a: unpack(_solve_packed(a[0], a[1], options, gamma0)), (kite, state), (dkite, dstate)
     )
-    return out, jnp.zeros_like(out) if dout is None else dout
+    if dout is None:
+        dout = jax.tree_util.tree_map(_zero_tangent, out)
+    return out, dout
 
 
-_packed_ad.defjvp(_packed_ad_jvp, symbolic_zeros=True)
+def _zero_tangent(x):
+    x = jnp.asarray(x)
+    return (
+        jnp.zeros(x.shape, x.dtype)
+        if jnp.issubdtype(x.dtype, jnp.floating)
+        else np.zeros(x.shape, jax.dtypes.float0)
+    )
+
+
+_solve_ad.defjvp(_solve_ad_jvp, symbolic_zeros=True)
 
 
 @partial(jax.jit, static_argnames=("options",))
@@ -874,7 +901,7 @@ def solve(kite: Kite, state: State, options: SolverOptions = SolverOptions(), ga
     geometry, flat = (None, None) if traced else (_known(kite, options) or (None, None))
     if flat is None:
         if traced:
-            return unpack(_packed_ad(kite, state, gamma0, options))
+            return _solve_ad(kite, state, gamma0, options)
         return unpack(_solve_packed(kite, state, options, gamma0, geometry))
     buffers, layout = flat
     return unpack(_solve_flat(buffers, state, gamma0, options=options, layout=layout))

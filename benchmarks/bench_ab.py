@@ -49,6 +49,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+# Steady state: awevsm's own programs compiled optimised from their first call
+# (awevsm._compile); bench_first_call.py measures the default tiers.
+os.environ.setdefault("AWEVSM_COMPILE", "optimised")
+
 import awevsm
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -129,7 +129,8 @@ print("BENCH_JSON" + json.dumps(out))
 
 def _run_child(python: str, src: Path, rows: list[str], cache: str | None, dump: str | None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src), AWEVSM_CACHE_DIR="off", MPLBACKEND="Agg")
-    env.pop("XLA_FLAGS", None)
+    for k in ("XLA_FLAGS", "AWEVSM_COMPILE"):  # library defaults
+        env.pop(k, None)
     if cache:
         env["BENCH_CACHE"] = cache
     if dump:
@@ -146,7 +147,8 @@ def _run_child(python: str, src: Path, rows: list[str], cache: str | None, dump:
 
 def _run_cli(python: str, src: Path, args: list[str], cache: str | None) -> float:
     env = dict(os.environ, PYTHONPATH=str(src), MPLBACKEND="Agg", AWEVSM_CACHE_DIR=cache or "off")
-    env.pop("XLA_FLAGS", None)
+    for k in ("XLA_FLAGS", "AWEVSM_COMPILE"):
+        env.pop(k, None)
     t0 = time.perf_counter()
     p = subprocess.run(
         [python, "-c", "import sys; from awevsm.cli import main; sys.exit(main())", *args],

@@ -44,6 +44,10 @@ import jax.numpy as jnp
 import jaxlib
 import numpy as np
 
+# Steady state: awevsm's own programs compiled optimised from their first call
+# (awevsm._compile); bench_first_call.py measures the default tiers.
+os.environ.setdefault("AWEVSM_COMPILE", "optimised")
+
 import awevsm
 from awevsm.aero import _static, prepare_theta
 from awevsm.solver import jacobian, solve_gamma

@@ -50,6 +50,10 @@ import jaxlib
 import numpy as np
 from jax import lax
 
+# Steady state: awevsm's own programs compiled optimised from their first call
+# (awevsm._compile); bench_first_call.py measures the default tiers.
+os.environ.setdefault("AWEVSM_COMPILE", "optimised")
+
 import awevsm  # enables float64 (before any array is created)
 from awevsm import polars as _polars
 from awevsm.aero import _aic, _local_wind, _prepare, _static, prepare_theta

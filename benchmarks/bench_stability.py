@@ -10,6 +10,7 @@ finite differences (2 × (5 + 3) solves), which is what a code without AD has to
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import statistics
 import time
@@ -17,6 +18,10 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+# Steady state: awevsm's own programs compiled optimised from their first call
+# (awevsm._compile); bench_first_call.py measures the default tiers.
+os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm
 

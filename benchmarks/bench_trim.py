@@ -38,6 +38,10 @@ import jax.numpy as jnp
 import jaxlib
 import numpy as np
 
+# Steady state: awevsm's own programs compiled optimised from their first call
+# (awevsm._compile); bench_first_call.py measures the default tiers.
+os.environ.setdefault("AWEVSM_COMPILE", "optimised")
+
 import awevsm
 from awevsm import trim as T
 
