@@ -584,7 +584,7 @@ def _state_jacobian_jit(buffers, x, options: SolverOptions, layout):
     kite, geometry = _flat.unpack(buffers, layout)
 
     def f(x):
-        p = pack(_solve(kite, _state_at(x), options, None, geometry))
+        p = pack(_solve.__wrapped__(kite, _state_at(x), options, None, geometry))
         return p, p
 
     J, value = jax.jacfwd(f, has_aux=True)(x)
@@ -753,7 +753,8 @@ def _known(kite: Kite, options: SolverOptions):
     """``(geometry, flat)`` of a concrete kite, or None (:func:`known_geometry`).
     ``flat`` is ``(buffers, layout)``: the kite and its geometry as a few buffers
     (``awevsm._flat``), the arguments of :func:`_solve_flat`."""
-    leaves = jax.tree_util.tree_leaves(kite.params)
+    # The reference values are leaves too: the moments and the rates' scaling use them.
+    leaves = jax.tree_util.tree_leaves((kite.params, kite.reference))
     key = (id(kite.spec), options, *map(id, leaves))
     hit = _GEOMETRY_CACHE.get(key)
     if hit is not None:

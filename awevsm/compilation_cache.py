@@ -35,7 +35,7 @@ import jax
 
 from . import _compile
 
-__all__ = ["enable_compilation_cache", "default_cache_dir", "MAX_SIZE_BYTES"]
+__all__ = ["enable_compilation_cache", "default_cache_dir", "executable_store", "MAX_SIZE_BYTES"]
 
 #: Size limit of a cache this module sets up; JAX evicts the least recently used
 #: programs beyond it (one program is 0.1 – 1 MB).

@@ -9,9 +9,9 @@ For each row a new Python process imports awevsm, loads the built-in ``megawes``
   compiled (``jax.monitoring`` events), and ``progs``, their number;
 * ``ops``: StableHLO operations in the lowered programs (lines of the dumped modules
   that define a value or are an operation; ``jax_dump_ir_to``), summed;
-* ``hit``: the same first call in a fresh process with JAX's persistent compilation
-  cache filled by an earlier process (the CLI's warm-cache case; tracing and lowering
-  are still paid).
+* ``hit``: the same first call in a fresh process after
+  ``awevsm.enable_compilation_cache`` (JAX's persistent compilation cache, and awevsm's
+  executables where the version has them), filled by an earlier process.
 
 Each number is the median of ``--reps`` fresh processes. ``pass`` runs every library
 row in one process, in order, as a notebook would. The ``cli:`` rows time the whole
@@ -97,9 +97,9 @@ def _is_op(s):
     return (s.startswith("%") and " = " in s) or s.startswith(("stablehlo.", "func.return", "return ", "sdy."))
 import awevsm
 t_import = time.perf_counter()
-if os.environ.get("BENCH_CACHE"):
-    jax.config.update("jax_compilation_cache_dir", os.environ["BENCH_CACHE"])
+if os.environ.get("BENCH_CACHE"):  # as a notebook would: awevsm.enable_compilation_cache
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    awevsm.enable_compilation_cache(os.environ["BENCH_CACHE"])
 spec = json.loads(sys.argv[1])
 out = {"import_jax": t_jax - t_start, "import": t_import - t_start, "rows": {}}
 g = {}

@@ -200,3 +200,17 @@ def test_body_wake_caches_the_whole_vortex_system():
 
     d_one = jax.jacfwd(coefficients)(0.09)
     np.testing.assert_allclose(d_cached, d_one, rtol=1e-10, atol=1e-12)
+
+
+def test_a_new_reference_point_moves_the_moments_of_a_cached_kite():
+    """Kite.replace of reference.point on a kite solved before: the cached geometry must
+    not keep the old point (it did, silently: the moments came back unchanged). At zero
+    rates the loads do not depend on the point, so M_new = M_old + (p_old − p_new) × F."""
+    kite = wing(panels=10, dihedral_deg=4.0)
+    st = awevsm.State.create(0.08, 0.03, 20.0)
+    old = awevsm.solve(kite, st)
+    p_new = np.array([0.7, 0.1, -0.2])
+    moved = kite.replace(**{"reference.point": p_new})
+    new = awevsm.solve(moved, st)
+    np.testing.assert_allclose(new.force, old.force, rtol=1e-13)
+    np.testing.assert_allclose(new.moment, old.moment + np.cross(-p_new, old.force), rtol=1e-12, atol=1e-10)
