@@ -51,7 +51,6 @@ import os
 import pickle
 import tempfile
 import time
-from collections import OrderedDict
 from pathlib import Path
 
 import jax
@@ -65,7 +64,6 @@ OPTIMISED = {"xla_cpu_use_fusion_emitters": False}
 #: moves up; see the module docstring.
 TIER_UP_RATIO = 4.0
 _POLICIES = ("auto", "quick", "optimised")
-_MAX_ENTRIES = 64
 
 
 def _policy_from_env() -> str:
@@ -198,92 +196,91 @@ def _leaf_key(x):
     return (np.shape(x), getattr(x, "dtype", type(x)))
 
 
-class _Entry:
-    __slots__ = ("compiled", "lowered", "calls", "threshold", "tier", "static")
-
-    def __init__(self, compiled, lowered, threshold, tier, static=None):
-        self.compiled, self.lowered, self.threshold, self.tier = compiled, lowered, threshold, tier
-        self.static = static  # to lower again: an executable loaded from the store has no lowering
-        self.calls = 1
-
-
 class Program:
-    """A jitted function called on concrete arguments through tiered AOT executables.
+    """A function compiled for concrete top-level calls in tiers.
 
-    ``jitted`` is a ``jax.jit`` function; ``static`` names its static arguments, which
-    are passed as keywords, and every other argument is positional (the executable's
-    signature is fixed by the first call). ``quick_only``: a program that runs once per
-    input (a geometry), which never moves up.
+    ``fun`` is a plain function; ``static_argnames`` name its static arguments, which
+    are passed as keywords, every other argument positionally. :attr:`jitted` is the
+    plain ``jax.jit`` of ``fun``, for use inside other traces. ``quick_only``: a program
+    that runs once per input (a geometry) and never moves up.
+
+    Calls go through two ``jax.jit`` objects that differ only in their compile options,
+    so that a steady-state call is JAX's own C++ dispatch. The tier is the program's:
+    the first two calls are timed (compile and run, then run alone) to set the number
+    of calls after which every later call uses the optimised tier; a new signature then
+    compiles optimised at once.
     """
 
-    def __init__(self, jitted, quick_only: bool = False, name: str | None = None):
-        self.jitted = jitted
+    def __init__(self, fun, static_argnames=(), quick_only: bool = False, name: str | None = None):
+        self.name = name or getattr(fun, "__name__", "program")
         self.quick_only = quick_only
-        self.name = name or getattr(jitted, "__name__", "program")
-        self._entries: OrderedDict = OrderedDict()
+        kw = dict(static_argnames=static_argnames)
+        self.jitted = jax.jit(fun, **kw)
+        self._quick = jax.jit(fun, **kw, compiler_options=QUICK)
+        self._optimised = jax.jit(fun, **kw, compiler_options=OPTIMISED)
+        self._calls = 0
+        self._threshold = math.inf
+        self._t_first = None
+        self._moved_up = False
+        self._seen: set = set()  # signatures looked up in the executable store
+        self._loaded: dict = {}  # signature → executable loaded from the store
 
     def __call__(self, *args, **static):
-        leaves, tree = jax.tree_util.tree_flatten(args)
-        key = (tree, tuple(map(_leaf_key, leaves)), tuple(sorted(static.items())))
-        entry = self._entries.get(key)
-        if entry is None:
-            return self._first(key, args, static)
-        entry.calls += 1
-        if (
-            entry.tier == "quick"
-            and _policy != "quick"
-            and (entry.calls > entry.threshold or _policy == "optimised")
-        ):
-            lowered = entry.lowered if entry.lowered is not None else self.jitted.lower(*args, **entry.static)
-            entry.compiled = lowered.compile(OPTIMISED)
-            entry.lowered, entry.tier = None, "optimised"
-        return entry.compiled(*args)
-
-    def _first(self, key, args, static):
-        path = None
-        if _store is not None and _cpu():
-            tier = "optimised" if _policy == "optimised" and not self.quick_only else "quick"
-            path = _store_path(self.name, key, tier)
-            compiled = _load(path)
-            if compiled is not None:
-                # Loaded, not compiled: there is no compile time to rate, so it keeps
-                # its tier unless the policy asks for more (it is lowered again then).
-                self._keep(key, _Entry(compiled, None, math.inf, tier, static))
-                return compiled(*args)
-        lowered = self.jitted.lower(*args, **static)
         if not _cpu():
-            entry = _Entry(lowered.compile(), None, math.inf, "default")
-        elif _policy == "optimised" and not self.quick_only:
-            entry = _Entry(lowered.compile(OPTIMISED), None, math.inf, "optimised")
+            return self.jitted(*args, **static)
+        if _store is not None:
+            loaded = self._from_store(args, static)
+            if loaded is not None:
+                return loaded(*args)
+        self._calls += 1
+        if not self._moved_up and not self.quick_only and _policy != "quick":
+            if _policy == "optimised" or self._calls > self._threshold:
+                self._moved_up = True
+        f = self._optimised if self._moved_up else self._quick
+        if self._calls > 2 or self._moved_up or self.quick_only or _policy != "auto":
+            out = f(*args, **static)
         else:
             t0 = time.perf_counter()
-            compiled = lowered.compile(QUICK)
-            t1 = time.perf_counter()
-            out = jax.block_until_ready(compiled(*args))
-            t2 = time.perf_counter()
-            if self.quick_only:
-                entry = _Entry(compiled, None, math.inf, "quick")
-            else:
-                entry = _Entry(
-                    compiled, lowered, TIER_UP_RATIO * (t1 - t0) / max(t2 - t1, 1e-6), "quick", static
-                )
-            self._keep(key, entry)
-            if path is not None:
-                _save(path, compiled)
-            return out
-        self._keep(key, entry)
-        if path is not None:
-            _save(path, entry.compiled)
-        return entry.compiled(*args)
+            out = jax.block_until_ready(f(*args, **static))
+            dt = time.perf_counter() - t0
+            if self._calls == 1:
+                self._t_first = dt
+            else:  # compile ≈ first call − second call; run ≈ second call
+                self._threshold = TIER_UP_RATIO * max(self._t_first - dt, 0.0) / max(dt, 1e-6)
+        if _store is not None:
+            self._save(f, args, static)
+        return out
 
-    def _keep(self, key, entry):
-        self._entries[key] = entry
-        while len(self._entries) > _MAX_ENTRIES:
-            self._entries.popitem(last=False)
-
-    def tier(self, *args, **static) -> str | None:
-        """The tier of a signature already compiled (``"quick"``, ``"optimised"``, or
-        ``"default"`` off the CPU), else None."""
+    def _key(self, args, static):
         leaves, tree = jax.tree_util.tree_flatten(args)
-        entry = self._entries.get((tree, tuple(map(_leaf_key, leaves)), tuple(sorted(static.items()))))
-        return None if entry is None else entry.tier
+        return (tree, tuple(map(_leaf_key, leaves)), tuple(sorted(static.items())))
+
+    def _tier_name(self) -> str:
+        return "optimised" if self._moved_up else "quick"
+
+    def _from_store(self, args, static):
+        key = self._key(args, static)
+        loaded = self._loaded.get(key)
+        if loaded is None and key not in self._seen:
+            self._seen.add(key)
+            loaded = _load(_store_path(self.name, key, self._tier_name()))
+            if loaded is not None:
+                self._loaded[key] = loaded
+        return loaded
+
+    def _save(self, f, args, static):
+        key = ("saved", self._tier_name(), self._key(args, static))
+        if key in self._seen:
+            return
+        self._seen.add(key)
+        # The jit call compiled this program; lowering again and compiling hit JAX's
+        # caches, and give the executable to serialize.
+        _save(_store_path(self.name, key[2], key[1]), f.lower(*args, **static).compile())
+
+    def tier(self) -> str:
+        """``"quick"`` or ``"optimised"``: the tier of the next call's program."""
+        return self._tier_name()
+
+    def cache_size(self) -> int:
+        """Programs compiled so far (both tiers)."""
+        return self._quick._cache_size() + self._optimised._cache_size()

@@ -566,7 +566,7 @@ def _solve_flat_jit(buffers, state: State, gamma0, options: SolverOptions, layou
 
 
 #: The concrete solve's program, in tiers (``awevsm._compile``).
-_solve_flat = _compile.Program(_solve_flat_jit, name="awevsm.solve")
+_solve_flat = _compile.Program(_solve_flat_jit.__wrapped__, ("options", "layout"), name="awevsm.solve")
 
 #: Order of the state vector x of :func:`state_jacobian`: α, β, V, ρ, p̂, q̂, r̂, then
 #: the kite's controls.
@@ -595,7 +595,7 @@ def _state_jacobian_jit(buffers, x, options: SolverOptions, layout):
 #: One program for every first derivative of a concrete solve w.r.t. its state:
 #: :func:`awevsm.stability_derivatives`, and ``jax.grad``/``jax.jacfwd`` of
 #: :func:`solve` outside ``jit`` (:func:`_solve_ad`).
-_state_jacobian = _compile.Program(_state_jacobian_jit, name="awevsm.state_jacobian")
+_state_jacobian = _compile.Program(_state_jacobian_jit.__wrapped__, ("options", "layout"), name="awevsm.state_jacobian")
 
 
 def _host_state_vector(kite: Kite, state: State):
@@ -709,7 +709,7 @@ def _geometry_jit(kite: Kite, options: SolverOptions):
 
 
 #: It runs once per kite: it stays quick (``awevsm._compile``).
-_geometry = _compile.Program(_geometry_jit, quick_only=True, name="awevsm.geometry")
+_geometry = _compile.Program(_geometry_jit.__wrapped__, ("options",), quick_only=True, name="awevsm.geometry")
 
 
 #: The state-independent geometry of the concrete kites solved last,

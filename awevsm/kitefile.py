@@ -14,7 +14,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-import jax.numpy as jnp
+import jax
 import numpy as np
 
 from .errors import InputError
@@ -29,6 +29,13 @@ from .geometry import (
     polar_control_problems,
 )
 from .polars import THIN, AirfoilTable, PolarSet, load_airfoil
+
+
+def _device(x) -> jax.Array:
+    """A float64 jax array of a host value: ``jax.device_put`` of a NumPy array, which
+    compiles nothing (``jnp.asarray`` compiles a conversion program on first use)."""
+    return jax.device_put(np.asarray(x, dtype=float))
+
 
 __all__ = ["load_kite", "parse_kite", "builtin_kites", "apply_overrides"]
 
@@ -172,7 +179,7 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
             vertical=vertical, planform=planform,
             airfoils=(resolve(airfoil, f"{where}airfoil"),),
         )  # fmt: skip
-        f = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
+        f = _device  # noqa: E731
         params = dict(
             span=f(span), root_chord=f(root), tip_chord=f(tip), dihedral=f(np.deg2rad(dihedral)),
             sweep=f(np.deg2rad(sweep)), twist=f(np.deg2rad(twist)),
@@ -236,7 +243,7 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
         vertical=vertical, airfoils=tuple(foils), section_s=tuple(float(x) for x in s_full),
         section_src=tuple(src_idx), section_flip=tuple(flip),
     )  # fmt: skip
-    params = dict(leading_edge=jnp.asarray(le), chord=jnp.asarray(chord), twist=jnp.asarray(twist))
+    params = dict(leading_edge=_device(le), chord=_device(chord), twist=_device(twist))
     return spec, params
 
 
@@ -325,7 +332,7 @@ def _parse_mass_tether(data: dict, params: dict, source: str):
             for k in ("diameter", "mass_per_length", "cd"):
                 if k in t:
                     out[k] = _number(t, k, w, source, lo=0.0)
-        params[table] = {k: jnp.asarray(v, dtype=float) for k, v in out.items()}
+        params[table] = {k: _device(v) for k, v in out.items()}
 
 
 def parse_kite(
@@ -361,9 +368,9 @@ def parse_kite(
     ref = {}
     for k in ("area", "span", "chord"):
         if k in ref_in:
-            ref[k] = jnp.asarray(_number(ref_in, k, "reference.", source, lo=0.0, lo_open=True))
+            ref[k] = _device(_number(ref_in, k, "reference.", source, lo=0.0, lo_open=True))
     if "point" in ref_in:
-        ref["point"] = jnp.asarray(_vector(ref_in, "point", "reference.", source))
+        ref["point"] = _device(_vector(ref_in, "point", "reference.", source))
     name = data.get("name", Path(source).stem if source != "<dict>" else "kite")
     if not isinstance(name, str):
         raise InputError("name", name, "a string", source)

@@ -250,9 +250,9 @@ class PolarSet:
             wdelta[k, :n, :n] = _gradient_weights(deltas)
         names = tuple(t if isinstance(t, str) else t.name for t in tables)
         return PolarSet(
-            **{k: jnp.asarray(v) for k, v in out.items()},
-            delta=jnp.asarray(delta),
-            wdelta=jnp.asarray(wdelta),
+            **{k: jax.device_put(v) for k, v in out.items()},  # device_put compiles nothing
+            delta=jax.device_put(delta),
+            wdelta=jax.device_put(wdelta),
             names=names,
             n_delta=tuple(len(a[0]) for a in airfoils),
             zero_row=tuple(a[2] for a in airfoils),

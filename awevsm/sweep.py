@@ -203,7 +203,7 @@ def _vmapped_positional(kite, states, params, gamma0, options):
 
 
 #: The chunk's program for concrete calls, in tiers (``awevsm._compile``).
-_solve_chunk = _compile.Program(jax.jit(_vmapped_positional, static_argnames=("options",)), name="awevsm.sweep")
+_solve_chunk = _compile.Program(_vmapped_positional, ("options",), name="awevsm.sweep")
 
 #: Batches of at most this many points on one device are solved point by point with
 #: :func:`awevsm.solve`'s program instead of a batched one: compiling the batched

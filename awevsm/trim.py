@@ -89,7 +89,7 @@ __all__ = [
 UNKNOWNS = ("U0", "R0", "eps_t", "elevator", "aileron", "rudder")
 
 G0 = 9.80665
-_D = jnp.array([-1.0, 1.0, -1.0])  # geometry axes K ↔ body axes B (diagonal)
+_D = np.array([-1.0, 1.0, -1.0])  # geometry axes K ↔ body axes B (diagonal)
 
 
 # --------------------------------------------------------------------- inputs
@@ -227,11 +227,12 @@ def mass_properties(kite: Kite) -> dict:
         raise InputError(
             "tether.attachment", None, f"a [tether] table with attachment ({kite.name!r} has none)"
         )
-    ix, iy, iz = m["inertia"][0], m["inertia"][1], m["inertia"][2]
-    pxy, pxz, pyz = m["inertia_products"][0], m["inertia_products"][1], m["inertia_products"][2]
-    inertia = jnp.stack(
-        [jnp.stack([ix, -pxy, -pxz]), jnp.stack([-pxy, iy, -pyz]), jnp.stack([-pxz, -pyz, iz])]
-    )
+    ii, pp = m["inertia"], m["inertia_products"]
+    xp = jnp if _traced(ii, pp) else np  # concrete: NumPy, no eager XLA dispatch
+    ii, pp = xp.asarray(ii, dtype=float), xp.asarray(pp, dtype=float)
+    ix, iy, iz = ii[0], ii[1], ii[2]
+    pxy, pxz, pyz = pp[0], pp[1], pp[2]
+    inertia = xp.stack([xp.stack([ix, -pxy, -pxz]), xp.stack([-pxy, iy, -pyz]), xp.stack([-pxz, -pyz, iz])])
     return dict(mass=m["mass"], cg=m["cg"], inertia=inertia, attachment=t["attachment"])
 
 
@@ -341,13 +342,18 @@ def _frames(conditions: TrimConditions):
     return C, wind, grav
 
 
+def _zero(v):
+    """0 like v: NumPy for a concrete value (an eager jnp product compiles a program)."""
+    return v * 0.0 if isinstance(v, jax.core.Tracer) else np.zeros_like(np.asarray(v, dtype=float))
+
+
 def _effective(conditions: TrimConditions, options: TrimOptions):
     """Fold the static flags into the conditions, so that one compiled program serves
     all forms: the thesis' form is the general form with g = 0 and β_e = 0, and the
     simple tether without drag is the one with C_D,t = 0."""
     if not options.gravity:
         conditions = dataclasses.replace(
-            conditions, g=0.0 * conditions.g, elevation=0.0 * conditions.elevation
+            conditions, g=_zero(conditions.g), elevation=_zero(conditions.elevation)
         )
         options = dataclasses.replace(options, gravity=True)
     if options.tether == "simple" and not options.tether_drag:
@@ -696,7 +702,7 @@ def _evaluate_impl(kite, conditions, x, p, options, tail):
 
 
 #: The host loop's one program, in tiers (``awevsm._compile``).
-_evaluate = _compile.Program(jax.jit(_evaluate_impl, static_argnames=("options", "tail")), name="awevsm.trim")
+_evaluate = _compile.Program(_evaluate_impl, ("options", "tail"), name="awevsm.trim")
 
 
 def host_levenberg_marquardt(evaluate, z0, max_iter: int, tol: float):

@@ -3,6 +3,7 @@ share them: tiers agree, a hot program moves up, one state Jacobian serves
 stability_derivatives and eager jax.grad, the host trim loop equals the traced one."""
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
@@ -29,32 +30,38 @@ def policy():
 
 
 def test_quick_program_moves_up_when_hot_and_both_tiers_agree(policy):
-    """auto: quick first; after threshold calls the optimised program; the two agree to
-    rounding (≤ 1e-13 relative), and the optimised one is what 'optimised' compiles."""
+    """auto: quick first; the first two calls set the threshold (compile time / run
+    time, times R); after it the optimised program; the two agree to rounding (≤ 1e-13
+    relative). 'optimised' compiles optimised at once; 'quick' never moves up."""
     policy("auto")
 
     def f(x, y):
         return jnp.sin(x) * y + jnp.cumsum(y) ** 2
 
-    prog = _compile.Program(jax.jit(f))
+    prog = _compile.Program(f)
     x, y = np.float64(0.3), np.linspace(0.0, 2.0, 50)
     first = np.asarray(prog(x, y))
-    assert prog.tier(x, y) == "quick"
-    entry = next(iter(prog._entries.values()))
-    assert entry.threshold > 1  # ski rental: compile time / run time calls, times R
-    entry.threshold = 3  # the measured threshold depends on the machine
-    for _ in range(3):
-        prog(x, y)
-    assert prog.tier(x, y) == "optimised"
+    assert prog.tier() == "quick" and prog.cache_size() == 1
+    prog(x, y)
+    assert 1 < prog._threshold < math.inf  # compiling costs many runs
+    prog._threshold = 3  # the measured threshold depends on the machine
+    prog(x, y)
+    assert prog.tier() == "quick"
+    prog(x, y)
+    assert prog.tier() == "optimised" and prog.cache_size() == 2
     np.testing.assert_allclose(np.asarray(prog(x, y)), first, rtol=1e-13)
-    # Another signature is another entry, quick again; the first is kept.
-    assert prog.tier(x, y[:10]) is None
-    prog(x, y[:10])
-    assert prog.tier(x, y[:10]) == "quick" and prog.tier(x, y) == "optimised"
+    prog(x, y[:10])  # a new signature, after the move: optimised at once
+    assert prog.cache_size() == 3
     policy("optimised")
-    direct = _compile.Program(jax.jit(f))
+    direct = _compile.Program(f)
     direct(x, y)
-    assert direct.tier(x, y) == "optimised"
+    assert direct.tier() == "optimised"
+    policy("quick")
+    never = _compile.Program(f)
+    never._threshold = 0
+    for _ in range(3):
+        never(x, y)
+    assert never.tier() == "quick"
     with pytest.raises(awevsm.InputError, match="policy"):
         _compile.set_compile_policy("fast")
 
@@ -64,9 +71,7 @@ def test_solve_in_both_tiers_agrees(policy):
     aero._GEOMETRY_CACHE.clear()
     quick = awevsm.solve(KITE, STATE)
     buffers, layout = aero._known(KITE, awevsm.SolverOptions())[1]
-    assert (
-        aero._solve_flat.tier(buffers, STATE, None, options=awevsm.SolverOptions(), layout=layout) == "quick"
-    )
+    assert aero._solve_flat.tier() == "quick"
     optimised = aero._solve_flat_jit.lower(
         buffers, STATE, None, options=awevsm.SolverOptions(), layout=layout
     )
@@ -83,9 +88,9 @@ def test_eager_grad_uses_the_state_jacobian_and_equals_traced_ad():
     def cl(a, v=25.0):
         return awevsm.solve(KITE, awevsm.State(alpha=a, beta=0.04, airspeed=v, rho=1.2, rates=STATE.rates)).CL
 
-    size = len(aero._state_jacobian._entries)
+    size = aero._state_jacobian.cache_size()
     eager = float(jax.grad(cl)(0.08))
-    assert len(aero._state_jacobian._entries) >= max(size, 1)
+    assert aero._state_jacobian.cache_size() >= max(size, 1)
     traced = float(jax.jit(jax.grad(cl))(0.08))
     np.testing.assert_allclose(eager, traced, rtol=1e-12)
     h = 1e-6
@@ -106,7 +111,7 @@ def test_eager_grad_uses_the_state_jacobian_and_equals_traced_ad():
     np.testing.assert_allclose(d, (float(span(10.0 + 1e-5)) - float(span(10.0 - 1e-5))) / 2e-5, rtol=1e-6)
     # The stability derivatives come from the same program.
     sd = awevsm.stability_derivatives(KITE, STATE, opts)
-    assert len(aero._state_jacobian._entries) >= 1
+    assert aero._state_jacobian.cache_size() >= 1
     np.testing.assert_allclose(sd.body[0 + 3, 0], jax.jacfwd(coeffs)(x0)[3, 0], rtol=1e-10)
 
 

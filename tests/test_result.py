@@ -161,9 +161,9 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
     # Another span, same structure: an equal layout, so no new program.
     other = wing(panels=10, dihedral_deg=4.0, span=14.0)
     r = awevsm.solve(kite, STATE)
-    size = len(aero._solve_flat._entries)
+    size = aero._solve_flat.cache_size()
     r_other = awevsm.solve(other, STATE)
-    assert len(aero._solve_flat._entries) == size
+    assert aero._solve_flat.cache_size() == size
     assert _flat.pack((other, aero.known_geometry(other, opts)))[1] == layout
     assert float(r_other.CL) > float(r.CL) + 1e-3  # larger aspect ratio: more lift slope
     # Another panel count: another layout.

@@ -113,10 +113,10 @@ def test_small_sweep_loops_over_solve_and_equals_the_batch(states, batch, monkey
     program is reused, no batched program is compiled), with the same results and the
     same progress reports as the batched program."""
     monkeypatch.setattr(SWEEP, "LOOP_POINTS", 256)
-    size = len(SWEEP._solve_chunk._entries)
+    size = SWEEP._solve_chunk.cache_size()
     done = []
     looped = awevsm.sweep(KITE, states, chunk=4, progress=done.append)
-    assert done == [4, 4, 2] and len(SWEEP._solve_chunk._entries) == size
+    assert done == [4, 4, 2] and SWEEP._solve_chunk.cache_size() == size
     for i, a in enumerate(ALPHAS):
         for j, b in enumerate(BETAS):
             r = awevsm.solve(KITE, awevsm.State.create(a, b, 20.0, rates=RATES))
