@@ -150,10 +150,11 @@ def _run_cli(python: str, src: Path, args: list[str], cache: str | None) -> floa
     for k in ("XLA_FLAGS", "AWEVSM_COMPILE"):
         env.pop(k, None)
     t0 = time.perf_counter()
-    p = subprocess.run(
-        [python, "-c", "import sys; from awevsm.cli import main; sys.exit(main())", *args],
-        env=env, capture_output=True, text=True, cwd=tempfile.gettempdir(),
-    )  # fmt: skip
+    with tempfile.TemporaryDirectory() as cwd:  # optvl (validate's AVL) writes beside its cwd
+        p = subprocess.run(
+            [python, "-c", "import sys; from awevsm.cli import main; sys.exit(main())", *args],
+            env=env, capture_output=True, text=True, cwd=cwd,
+        )  # fmt: skip
     dt = time.perf_counter() - t0
     if p.returncode not in (0, 3):
         raise RuntimeError(f"awevsm {' '.join(args)} exited {p.returncode}:\n{p.stderr[-2000:]}")
@@ -203,16 +204,16 @@ def measure(sides: dict[str, tuple[str, Path]], rows: list[str], reps: int, cli:
                         _run_cli(py, src, args, cache)
                     add(side, name, "hit", _run_cli(py, src, args, cache))
                     log(f"  rep {rep + 1} {side:9s} {name} {res[side][name]['total'][-1]:.2f} s")
-    if validate:  # once: minutes per run
+    if validate:  # once: minutes per run; a failure is reported, the tables are kept
         for side, (py, src) in sides.items():
             with tempfile.TemporaryDirectory() as out:
-                add(
-                    side,
-                    "cli: validate (no cache)",
-                    "total",
-                    _run_cli(py, src, ["validate", "--out", out], None),
-                )
-            log(f"  {side:9s} validate {res[side]['cli: validate (no cache)']['total'][-1]:.1f} s")
+                try:
+                    t = _run_cli(py, src, ["validate", "--out", out], None)
+                except RuntimeError as exc:
+                    log(f"  {side:9s} validate failed: {str(exc)[-300:]}")
+                    continue
+            add(side, "cli: validate (no cache)", "total", t)
+            log(f"  {side:9s} validate {t:.1f} s")
     return {s: {row: {k: _median(v) for k, v in d.items()} for row, d in rs.items()} for s, rs in res.items()}
 
 
