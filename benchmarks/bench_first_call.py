@@ -231,7 +231,7 @@ def table(res: dict, sides: list[str]) -> list[str]:
     )
     head += f" | {sides[-1]}: trace [s] | lower [s] | programs | StableHLO ops |"
     if len(sides) > 1:
-        head += f" | {sides[0]}: StableHLO ops |"
+        head += f" {sides[0]}: StableHLO ops |"
     out = [head, "|---|" + "---:|" * (3 * len(sides) + 4 + (len(sides) > 1))]
     rows = list(dict.fromkeys(r for s in sides for r in res[s]))
     order = ["import jax", "import awevsm", *PASS_ORDER, "pass"]
