@@ -12,14 +12,13 @@ runtime does:
 * **optimised** (:data:`OPTIMISED`): the classic emitters at XLA's default
   optimisation level.
 
-The first call of a signature (the static arguments and the shapes and dtypes of the
-arrays) compiles the quick program, and times that compilation and its first run. The
-program moves up once it has run enough to have paid for its optimised compilation
-(ski rental): after ``R · t_compile / t_run`` calls, R = 4 from the measured ratios of
-compile time (optimised ≈ 2.7 × quick) and run time (optimised ≈ 0.3 × quick). A
-notebook cell or a command-line call never waits for the optimised compile; a loop of
-thousands of solves gets it early. The lowered program is kept until then, so moving
-up does not trace again.
+A program's first two calls are timed (compile and run, then run alone). It moves up
+once it has run enough to have paid for its optimised compilation (ski rental): after
+``R · t_compile / t_run`` calls, R = 4 from the measured ratios of compile time
+(optimised ≈ 2.7 × quick) and run time (optimised ≈ 0.3 × quick); from then on every
+signature of that program compiles optimised. A notebook cell or a command-line call
+never waits for the optimised compile; a loop of thousands of solves gets it early.
+Moving up traces the function again.
 
 :func:`set_compile_policy` (or ``AWEVSM_COMPILE=auto|quick|optimised`` in the
 environment, read at import) fixes the tier: ``"optimised"`` for benchmarks of steady
@@ -187,6 +186,7 @@ def _evict(folder: Path) -> None:
         f.unlink(missing_ok=True)
 
 
+@functools.cache
 def _cpu() -> bool:
     # The options name XLA:CPU's emitters and LLVM; other backends compile as JAX does.
     return jax.default_backend() == "cpu"
@@ -228,8 +228,10 @@ class Program:
     def __call__(self, *args, **static):
         if not _cpu():
             return self.jitted(*args, **static)
+        key = None
         if _store is not None:
-            loaded = self._from_store(args, static)
+            key = self._key(args, static)
+            loaded = self._from_store(key)
             if loaded is not None:
                 return loaded(*args)
         self._calls += 1
@@ -247,8 +249,8 @@ class Program:
                 self._t_first = dt
             else:  # compile ≈ first call − second call; run ≈ second call
                 self._threshold = TIER_UP_RATIO * max(self._t_first - dt, 0.0) / max(dt, 1e-6)
-        if _store is not None:
-            self._save(f, args, static)
+        if key is not None:
+            self._save(f, key, args, static)
         return out
 
     def _key(self, args, static):
@@ -258,8 +260,7 @@ class Program:
     def _tier_name(self) -> str:
         return "optimised" if self._moved_up else "quick"
 
-    def _from_store(self, args, static):
-        key = self._key(args, static)
+    def _from_store(self, key):
         loaded = self._loaded.get(key)
         if loaded is None and key not in self._seen:
             self._seen.add(key)
@@ -268,14 +269,14 @@ class Program:
                 self._loaded[key] = loaded
         return loaded
 
-    def _save(self, f, args, static):
-        key = ("saved", self._tier_name(), self._key(args, static))
-        if key in self._seen:
+    def _save(self, f, key, args, static):
+        tier = self._tier_name()
+        if ("saved", tier, key) in self._seen:
             return
-        self._seen.add(key)
+        self._seen.add(("saved", tier, key))
         # The jit call compiled this program; lowering again and compiling hit JAX's
         # caches, and give the executable to serialize.
-        _save(_store_path(self.name, key[2], key[1]), f.lower(*args, **static).compile())
+        _save(_store_path(self.name, key, tier), f.lower(*args, **static).compile())
 
     def tier(self) -> str:
         """``"quick"`` or ``"optimised"``: the tier of the next call's program."""

@@ -556,8 +556,7 @@ def _solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None,
     return pack(_solve(kite, state, options, gamma0, geometry))
 
 
-@partial(jax.jit, static_argnames=("options", "layout"))
-def _solve_flat_jit(buffers, state: State, gamma0, options: SolverOptions, layout) -> jax.Array:
+def _solve_flat_impl(buffers, state: State, gamma0, options: SolverOptions, layout) -> jax.Array:
     """:func:`_solve_packed` on a kite and its cached geometry held as a few buffers
     (:func:`_known`, ``awevsm._flat``): at 31 panels, 41 arrays become 11 buffers (17
     arguments with the state's six, against 47)."""
@@ -566,7 +565,7 @@ def _solve_flat_jit(buffers, state: State, gamma0, options: SolverOptions, layou
 
 
 #: The concrete solve's program, in tiers (``awevsm._compile``).
-_solve_flat = _compile.Program(_solve_flat_jit.__wrapped__, ("options", "layout"), name="awevsm.solve")
+_solve_flat = _compile.Program(_solve_flat_impl, ("options", "layout"), name="awevsm.solve")
 
 #: Order of the state vector x of :func:`state_jacobian`: α, β, V, ρ, p̂, q̂, r̂, then
 #: the kite's controls.
@@ -577,8 +576,7 @@ def _state_at(x) -> State:
     return State(alpha=x[0], beta=x[1], airspeed=x[2], rho=x[3], rates=x[4:7], controls=x[7:])
 
 
-@partial(jax.jit, static_argnames=("options", "layout"))
-def _state_jacobian_jit(buffers, x, options: SolverOptions, layout):
+def _state_jacobian_impl(buffers, x, options: SolverOptions, layout):
     """``(pack(result), ∂pack/∂x, [S_ref, b_ref, c_ref, x_ref])`` at the state vector x
     (:data:`STATE_VECTOR`), by ``jax.jacfwd`` through the implicit solve."""
     kite, geometry = _flat.unpack(buffers, layout)
@@ -595,7 +593,7 @@ def _state_jacobian_jit(buffers, x, options: SolverOptions, layout):
 #: One program for every first derivative of a concrete solve w.r.t. its state:
 #: :func:`awevsm.stability_derivatives`, and ``jax.grad``/``jax.jacfwd`` of
 #: :func:`solve` outside ``jit`` (:func:`_solve_ad`).
-_state_jacobian = _compile.Program(_state_jacobian_jit.__wrapped__, ("options", "layout"), name="awevsm.state_jacobian")
+_state_jacobian = _compile.Program(_state_jacobian_impl, ("options", "layout"), name="awevsm.state_jacobian")
 
 
 def _host_state_vector(kite: Kite, state: State):
@@ -613,7 +611,7 @@ def _host_state_vector(kite: Kite, state: State):
 
 
 def state_jacobian(kite: Kite, state: State, options: SolverOptions = SolverOptions()):
-    """``(packed, J, ref)`` of :func:`_state_jacobian_jit` for a concrete kite and state
+    """``(packed, J, ref)`` of :func:`_state_jacobian_impl` for a concrete kite and state
     (NumPy arrays), or None where that program does not apply (a traced or NumPy-leaved
     kite, a batched state)."""
     x = _host_state_vector(kite, state)
@@ -700,8 +698,7 @@ def _zero_tangent(x):
 _solve_ad.defjvp(_solve_ad_jvp, symbolic_zeros=True)
 
 
-@partial(jax.jit, static_argnames=("options",))
-def _geometry_jit(kite: Kite, options: SolverOptions):
+def _geometry_impl(kite: Kite, options: SolverOptions):
     panels = build_panels(kite)
     if options.wake == "body":
         return vortex_system(kite, options, panels)
@@ -709,7 +706,7 @@ def _geometry_jit(kite: Kite, options: SolverOptions):
 
 
 #: It runs once per kite: it stays quick (``awevsm._compile``).
-_geometry = _compile.Program(_geometry_jit.__wrapped__, ("options",), quick_only=True, name="awevsm.geometry")
+_geometry = _compile.Program(_geometry_impl, ("options",), quick_only=True, name="awevsm.geometry")
 
 
 #: The state-independent geometry of the concrete kites solved last,

@@ -198,12 +198,8 @@ def _vmapped(kite: Kite, states: State, params: dict, gamma0, options: SolverOpt
     return jax.vmap(one)(states, params, gamma0)
 
 
-def _vmapped_positional(kite, states, params, gamma0, options):
-    return _vmapped(kite, states, params, gamma0, options)
-
-
 #: The chunk's program for concrete calls, in tiers (``awevsm._compile``).
-_solve_chunk = _compile.Program(_vmapped_positional, ("options",), name="awevsm.sweep")
+_solve_chunk = _compile.Program(_vmapped, ("options",), name="awevsm.sweep")
 
 #: Batches of at most this many points on one device are solved point by point with
 #: :func:`awevsm.solve`'s program instead of a batched one: compiling the batched

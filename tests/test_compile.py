@@ -72,7 +72,7 @@ def test_solve_in_both_tiers_agrees(policy):
     quick = awevsm.solve(KITE, STATE)
     buffers, layout = aero._known(KITE, awevsm.SolverOptions())[1]
     assert aero._solve_flat.tier() == "quick"
-    optimised = aero._solve_flat_jit.lower(
+    optimised = aero._solve_flat.jitted.lower(
         buffers, STATE, None, options=awevsm.SolverOptions(), layout=layout
     )
     packed = optimised.compile(_compile.OPTIMISED)(buffers, STATE, None)
