@@ -13,18 +13,18 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
-from ._compile import compile_policy, set_compile_policy  # noqa: E402
-from .aero import Result, solve  # noqa: E402
-from .compilation_cache import enable_compilation_cache  # noqa: E402
-from .continuation import Sweep, sweep_alpha  # noqa: E402
-from .errors import InputError  # noqa: E402
-from .frozen import FrozenSystem, freeze, solve_frozen  # noqa: E402
-from .geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
-from .kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
-from .solver import SolverOptions, Status  # noqa: E402
-from .stability import Derivatives, stability_derivatives  # noqa: E402
-from .state import State  # noqa: E402
-from .sweep import grid, sweep  # noqa: E402  (the function shadows the module name)
+from awevsm._compile import compile_policy, set_compile_policy  # noqa: E402
+from awevsm.analyses.continuation import Sweep, sweep_alpha  # noqa: E402
+from awevsm.analyses.derivatives import Derivatives, stability_derivatives  # noqa: E402
+from awevsm.analyses.frozen import FrozenSystem, freeze, solve_frozen  # noqa: E402
+from awevsm.analyses.sweep import grid, sweep  # noqa: E402  (the function shadows the module name)
+from awevsm.compilation_cache import enable_compilation_cache  # noqa: E402
+from awevsm.errors import InputError  # noqa: E402
+from awevsm.io.kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
+from awevsm.vsm.circulation import SolverOptions, Status  # noqa: E402
+from awevsm.vsm.geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
+from awevsm.vsm.solve import Result, solve  # noqa: E402
+from awevsm.vsm.state import State  # noqa: E402
 
 __version__ = "0.1.0"
 

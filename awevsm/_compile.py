@@ -81,7 +81,7 @@ def set_compile_policy(policy: str) -> str:
     already compiled keep their tier until they next move up.
     """
     global _policy
-    from .errors import InputError
+    from awevsm.errors import InputError
 
     if policy not in _POLICIES:
         raise InputError("policy", policy, " or ".join(f'"{p}"' for p in _POLICIES))

@@ -1,7 +1,7 @@
 """Concrete range checks of kite parameters: one table, one function, every path.
 
-A kite file, ``--set`` (:func:`~awevsm.kitefile.apply_overrides`),
-:meth:`Kite.replace <awevsm.geometry.Kite.replace>` and ``sweep(params=)`` all check a
+A kite file, ``--set`` (:func:`~awevsm.io.kitefile.apply_overrides`),
+:meth:`Kite.replace <awevsm.vsm.geometry.Kite.replace>` and ``sweep(params=)`` all check a
 parameter with :func:`check_param` against :data:`RANGES`, so a value refused in a file
 is refused everywhere. :func:`check_geometry` adds the checks that need a whole surface
 (sections that fold back, a mirrored part in the symmetry plane, a zero default
@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from .errors import InputError
+from awevsm.errors import InputError
 
 __all__ = ["RANGES", "Range", "check_param", "check_geometry", "is_concrete", "param_group"]
 

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import jax
 
-from . import _compile
+from awevsm import _compile
 
 __all__ = ["enable_compilation_cache", "default_cache_dir", "executable_store", "MAX_SIZE_BYTES"]
 

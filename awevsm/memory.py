@@ -24,7 +24,7 @@ from __future__ import annotations
 import functools
 import os
 
-from .errors import InputError
+from awevsm.errors import InputError
 
 __all__ = ["estimate_bytes", "memory_limit", "check_memory", "max_batch"]
 

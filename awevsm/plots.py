@@ -21,8 +21,8 @@ def _figure(*args, **kw):
 def geometry_figure(kite, options=None, wake_length=None, title=None):
     """3-D view of the panels, bound vortices, control points and the trailing wake
     (the thesis' Fig. 6)."""
-    from .geometry import build_panels
-    from .solver import SolverOptions
+    from awevsm.vsm.circulation import SolverOptions
+    from awevsm.vsm.geometry import build_panels
 
     options = options or SolverOptions()
     p = build_panels(kite)
@@ -58,7 +58,7 @@ def geometry_figure(kite, options=None, wake_length=None, title=None):
 
 def spanwise_figure(kite, result, title=None):
     """Γ, α_eff and c_l along the span, one line per surface (y, or z for a fin)."""
-    from .geometry import surface_slices
+    from awevsm.vsm.geometry import surface_slices
 
     fig = _figure(figsize=(8, 7))
     axes = [fig.add_subplot(3, 1, i + 1) for i in range(3)]
@@ -139,7 +139,7 @@ def moments_figure(rows, without: str, title=""):
 
 def trim_figure(result, title: str = ""):
     """Forces on the circle and the tether of a circular-flight trim
-    (:func:`awevsm.trim.trim`'s :class:`~awevsm.trim.TrimResult`; the figure of
+    (:func:`awevsm.flight.trim.trim`'s :class:`~awevsm.flight.trim.TrimResult`; the figure of
     ``awevsm trim --plot``). Both panels are in the rotating frame R with origin at the
     kite's CG: x_R along the CG's flight velocity, y_R radially outward from the circle
     axis, z_R along the circle axis toward the ground station's side (docs/trim.md §1).

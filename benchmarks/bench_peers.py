@@ -7,7 +7,7 @@ Wing: rectangular, span 10 m, chord 1 m (AR 10), flat (thin-airfoil) sections, V
   body x, AVL's model), ``awevsm.sweep`` (batched, vmapped) and
   ``awevsm.stability_derivatives`` (jacfwd through the implicit Γ solve).
 * **AVL 3** through ``optvl`` (the harness of ``tests/avl_reference.py`` /
-  ``awevsm._avl``), with 1 chordwise vortex (the same unknown count as awevsm) and with
+  ``awevsm.validation.avl``), with 1 chordwise vortex (the same unknown count as awevsm) and with
   8 (the setting of the project's AVL comparisons). AVL computes the stability
   derivatives in the same ``execute_run``.
 * **AeroSandbox** ``VortexLatticeMethod`` (1 chordwise panel) and ``LiftingLine``
@@ -67,9 +67,9 @@ import numpy as np
 os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm
-from awevsm.aero import _static, prepare_theta, reference_inverse, solve_shared
-from awevsm.frozen import freeze, solve_frozen
-from awevsm.solver import jacobian, residual, solve_gamma
+from awevsm.analyses.frozen import freeze, solve_frozen
+from awevsm.vsm.circulation import jacobian, residual, solve_gamma
+from awevsm.vsm.solve import _static, prepare_theta, reference_inverse, solve_shared
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -109,7 +109,7 @@ def state(alpha_deg: float, beta=0.0) -> awevsm.State:
 def _read(r):
     """CL, CD, CDi_ff as Python floats, as AVL's harness returns them. The fields of a
     concrete Result are NumPy views of its one buffer, each made when first read
-    (``awevsm.aero.unpack``); the time includes making these three."""
+    (``awevsm.vsm.solve.unpack``); the time includes making these three."""
     return tuple(float(np.asarray(x)) for x in (r.CL, r.CD, r.CDi_ff))
 
 
@@ -130,7 +130,7 @@ class Awevsm:
 
 
 class AwevsmFrozen(Awevsm):
-    """``awevsm.frozen``: the vortex system (and a reference inverse Jacobian) built once,
+    """``awevsm.analyses.frozen``: the vortex system (and a reference inverse Jacobian) built once,
     as AVL keeps its factorised induction matrix between runs; sweep and Jacobian as
     ``Awevsm`` with the wake along x."""
 
@@ -146,7 +146,7 @@ class Avl:
     """optvl with one loaded geometry; each call sets α and runs AVL's OPER x."""
 
     def __init__(self, n, nchord):
-        from awevsm import _avl
+        from awevsm.validation import avl as _avl
 
         self._avl = _avl
         self.label = f"AVL, {nchord} chordwise"
@@ -446,11 +446,11 @@ def sweep_profile(n, points, options, reps=3):
             t0 = time.perf_counter()
             jax.block_until_ready(solve_shared(kite, st, j_inv, options))
             ts.append(time.perf_counter() - t0)
-        out["full solve by the chord iteration (`awevsm.aero.solve_shared`, whole batch)"] = (
+        out["full solve by the chord iteration (`awevsm.vsm.solve.solve_shared`, whole batch)"] = (
             min(ts) / points * 1e6
         )
     else:
-        out["full solve by the chord iteration (`awevsm.aero.solve_shared`, whole batch)"] = float("nan")
+        out["full solve by the chord iteration (`awevsm.vsm.solve.solve_shared`, whole batch)"] = float("nan")
     iters = int(np.max(awevsm.sweep(kite, jax.device_get(st), options, method="newton").status.iterations))
     return out, iters
 
@@ -578,7 +578,7 @@ def main(argv=None) -> int:
 
     import aerosandbox
 
-    from awevsm import _avl
+    from awevsm.validation import avl as _avl
 
     versions = {"optvl": _avl.OPTVL_VERSION, "aerosandbox": aerosandbox.__version__}
     jax.block_until_ready(jax.jit(lambda x: x + 1.0)(jnp.zeros(3)))

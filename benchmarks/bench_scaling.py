@@ -6,9 +6,9 @@ default options: VSM, 5 filaments, wake along V∞) this times, as separate jitt
 functions on materialised inputs:
 
 * ``prepare_theta``: geometry, local wind and the induction matrix at the control
-  points (``awevsm.aero.prepare_theta``): O(N²) Biot–Savart kernels;
+  points (``awevsm.vsm.solve.prepare_theta``): O(N²) Biot–Savart kernels;
 * ``solve_gamma``: the damped Newton iteration on that input
-  (``awevsm.solver.solve_gamma``): per step an O(N²) Jacobian and an O(N³) LU solve;
+  (``awevsm.vsm.circulation.solve_gamma``): per step an O(N²) Jacobian and an O(N³) LU solve;
 * ``one LU solve``: ``jnp.linalg.solve`` of the N × N Newton matrix, the O(N³) part;
 * the full ``awevsm.solve`` (which also builds the induction matrix at the aerodynamic
   centres and computes loads and the Trefftz drag).
@@ -49,8 +49,8 @@ import numpy as np
 os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm
-from awevsm.aero import _static, prepare_theta
-from awevsm.solver import jacobian, solve_gamma
+from awevsm.vsm.circulation import jacobian, solve_gamma
+from awevsm.vsm.solve import _static, prepare_theta
 
 V, ALPHA_DEG = 20.0, 5.0
 OPTIONS = awevsm.SolverOptions()

@@ -55,11 +55,11 @@ from jax import lax
 os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm  # enables float64 (before any array is created)
-from awevsm import polars as _polars
-from awevsm.aero import _aic, _local_wind, _prepare, _static, prepare_theta
-from awevsm.geometry import build_panels, reference_values
-from awevsm.loads import coefficients, panel_forces
-from awevsm.solver import _scale, induced, residual, solve_gamma
+from awevsm.vsm import polars as _polars
+from awevsm.vsm.circulation import _scale, induced, residual, solve_gamma
+from awevsm.vsm.geometry import build_panels, reference_values
+from awevsm.vsm.loads import coefficients, panel_forces
+from awevsm.vsm.solve import _aic, _local_wind, _prepare, _static, prepare_theta
 
 COEFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn")
 AIRSPEED, RHO = 20.0, 1.225
@@ -145,7 +145,7 @@ jac_fn = jax.jit(jax.jacfwd(coefs_of_x))
 
 
 def _loads(kite, state, options, panels, ref, theta, static, gamma):
-    """The post-processing of ``awevsm.aero._solve`` (coefficients from Γ), for kites
+    """The post-processing of ``awevsm.vsm.solve._solve`` (coefficients from Γ), for kites
     without controls. The Checks table compares its CL with awevsm's."""
     u_cp = theta["v_cp"] + induced(theta["aic"], gamma)
     alpha_cp = jnp.arctan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))

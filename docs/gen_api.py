@@ -5,10 +5,10 @@ import inspect
 from pathlib import Path
 
 MODULES = [
-    "awevsm", "awevsm.geometry", "awevsm.kitefile", "awevsm.polars", "awevsm.vortex", "awevsm.solver", "awevsm.wake",
-    "awevsm.aero", "awevsm.loads", "awevsm.parasitic", "awevsm.state", "awevsm.stability", "awevsm.downwash", "awevsm.continuation",
-    "awevsm.sweep", "awevsm.frozen", "awevsm.lut", "awevsm.tether", "awevsm.trim", "awevsm.plots", "awevsm.validate", "awevsm.megawes_table",
-    "awevsm.compilation_cache", "awevsm.checks", "awevsm.memory", "awevsm.outputs", "awevsm.avl_import",
+    "awevsm", "awevsm.vsm.geometry", "awevsm.io.kitefile", "awevsm.vsm.polars", "awevsm.vsm.vortex", "awevsm.vsm.circulation", "awevsm.vsm.wake",
+    "awevsm.vsm.solve", "awevsm.vsm.loads", "awevsm.vsm.parasitic", "awevsm.vsm.state", "awevsm.analyses.derivatives", "awevsm.analyses.downwash", "awevsm.analyses.continuation",
+    "awevsm.analyses.sweep", "awevsm.analyses.frozen", "awevsm.analyses.lut", "awevsm.flight.tether", "awevsm.flight.trim", "awevsm.plots", "awevsm.validation.report", "awevsm.validation.megawes_table",
+    "awevsm.compilation_cache", "awevsm.checks", "awevsm.memory", "awevsm.io.outputs", "awevsm.io.avl_import",
 ]  # fmt: skip
 
 

@@ -30,7 +30,7 @@ What it does
 * c_m is about the quarter chord, nose-up positive (NeuralFoil is trained on
   XFOIL, whose convention this is: cambered sections give c_m < 0).
 
-Output format (read by ``awevsm.polars.read_polar_csv``): ``#`` provenance lines,
+Output format (read by ``awevsm.vsm.polars.read_polar_csv``): ``#`` provenance lines,
 then ``alpha_deg,delta_deg,cl,cd,cm``, rows sorted by δ then α.
 """
 

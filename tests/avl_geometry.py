@@ -1,3 +1,3 @@
-"""Kite → AVL conversion lives in the package (awevsm._avl_geometry)."""
+"""Kite → AVL conversion lives in the package (awevsm.validation.avl_geometry)."""
 
-from awevsm._avl_geometry import avl_run, avl_surfaces  # noqa: F401
+from awevsm.validation.avl_geometry import avl_run, avl_surfaces  # noqa: F401

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import avl_export
+from awevsm.io import avl_export
 
 pytest.importorskip("optvl")
 
@@ -65,7 +65,7 @@ def avl_file(path, alpha_deg=ALPHA) -> dict:
 
 
 def builtin_data(name: str) -> dict:
-    return tomllib.loads((resources.files("awevsm.kites") / f"{name}.toml").read_text())
+    return tomllib.loads((resources.files("awevsm.io.data.kites") / f"{name}.toml").read_text())
 
 
 def export(kite, tmp_path, name="k.avl", **kw):
@@ -315,12 +315,12 @@ def test_cli_bad_input_exits_2(tmp_path, capsys):
 
 
 def test_main_cli_when_wired(tmp_path, capsys):
-    from awevsm import cli as main_cli
+    from awevsm.cli import app as main_cli
 
     try:
         main_cli._build_parser().parse_args(["export-avl", "rectangular-ar10", "x.avl"])
     except Exception:
-        pytest.skip("export-avl is not wired into awevsm.cli yet")
+        pytest.skip("export-avl is not wired into awevsm.cli.app yet")
     path = tmp_path / "m.avl"
     assert main_cli.main(["export-avl", "rectangular-ar10", str(path)]) == 0
     assert main_cli.main(["export-avl", "rectangular-ar10", str(path)]) == 2

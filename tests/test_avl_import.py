@@ -20,8 +20,9 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import avl_export, avl_import, cli
+from awevsm.cli import app as cli
 from awevsm.errors import InputError
+from awevsm.io import avl_export, avl_import
 
 HEADER = """\
 Test wing   ! title
@@ -105,7 +106,7 @@ def test_naca_section_is_the_thin_airfoil_of_its_camber_line(tmp_path):
     assert math.degrees(a_l0) == pytest.approx(-2.077, abs=5e-4)  # Anderson, Example 4.6
     assert cm == pytest.approx(-0.053, abs=5e-4)
     text = avl_import._polar_csv(name, "NACA 2412", a_l0, cm, 1.0)
-    table = awevsm.polars.read_polar_csv(text, name=name)
+    table = awevsm.vsm.polars.read_polar_csv(text, name=name)
     a = np.asarray(table.alpha)
     np.testing.assert_allclose(np.asarray(table.cl), 2 * np.pi * (a - a_l0), atol=1e-9)
     np.testing.assert_allclose(np.asarray(table.cm), cm, atol=1e-9)
@@ -327,7 +328,7 @@ def test_round_trip_export_import_same_lattice_and_controls(tmp_path):
         for c in kite.spec.controls
     ]
     np.testing.assert_allclose(
-        awevsm.geometry.control_matrix(back.spec), awevsm.geometry.control_matrix(kite.spec), atol=1e-9
+        awevsm.vsm.geometry.control_matrix(back.spec), awevsm.vsm.geometry.control_matrix(kite.spec), atol=1e-9
     )
     # And the imported kite exports to the same AVL lattice.
     again = avl_import.read_avl(avl_export.write_avl(back, tmp_path / "k2.avl"))

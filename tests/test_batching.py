@@ -6,7 +6,7 @@ import numpy as np
 from conftest import wing
 
 import awevsm
-from awevsm.aero import _solve
+from awevsm.vsm.solve import _solve
 
 KITE = wing(panels=16, dihedral_deg=3.0)
 

@@ -1,4 +1,4 @@
-"""The ``awevsm`` command line, run in-process through ``awevsm.cli.main``.
+"""The ``awevsm`` command line, run in-process through ``awevsm.cli.app.main``.
 
 Kept fast: one small kite (rectangular-ar10, 30 panels), few points and few distinct
 compiled shapes (single solve, a 3-point batch, and the single solve with max_iter=1).
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import cli
+from awevsm.cli import app as cli
 
 KITE = "rectangular-ar10"
 

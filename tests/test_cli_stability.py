@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm.cli import main
+from awevsm.cli.app import main
 
 
 def run(capsys, *argv):

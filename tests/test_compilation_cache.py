@@ -84,7 +84,7 @@ def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
     # The concrete solve's program and the geometry's, as executables awevsm loads
     # without tracing (awevsm._compile), and in JAX's cache.
     assert any(name.startswith("awevsm.solve-") for name in programs), programs
-    assert any(name.startswith("awevsm.geometry-") for name in programs), programs
+    assert any(name.startswith("awevsm.vsm.geometry-") for name in programs), programs
     assert any(name.startswith("jit__solve_flat_impl-") for name in entries), entries
     second = run()
     assert sorted(p.name for p in cache.iterdir()) == entries

@@ -12,9 +12,10 @@ import pytest
 from conftest import wing
 
 import awevsm
-from awevsm import _compile, aero
-from awevsm import trim as T
-from awevsm.megawes_table import TRIM_PITCH_DEG
+from awevsm import _compile
+from awevsm.flight import trim as T
+from awevsm.validation.megawes_table import TRIM_PITCH_DEG
+from awevsm.vsm import solve as aero
 
 KITE = wing(panels=8, dihedral_deg=4.0, sweep_deg=10.0)
 STATE = awevsm.State.create(0.08, 0.04, 25.0, 1.2, (0.02, -0.03, 0.01))

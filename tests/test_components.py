@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm.avl_export import avl_text
 from awevsm.errors import InputError
+from awevsm.io.avl_export import avl_text
 
 OPTS = awevsm.SolverOptions(wake="body")
 ALPHA = 2.0
@@ -25,7 +25,7 @@ def rel(a, b):
 
 def avl():
     pytest.importorskip("optvl")
-    from awevsm import _avl
+    from awevsm.validation import avl as _avl
 
     return _avl
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import polars
-from awevsm.geometry import control_matrix
+from awevsm.vsm import polars
+from awevsm.vsm.geometry import control_matrix
 
 # A small wing + horizontal tail + fin, reference point at the wing's quarter chord.
 KITE = {
@@ -95,7 +95,7 @@ def test_delta_cl_model_adds_to_section_cl(kite):
     u = jnp.array([0.1, 0.05, 0.02, 0.0])
     r = awevsm.solve(kite, awevsm.State.create(ALPHA, airspeed=V, controls=u))
     assert bool(r.converged)
-    from awevsm.aero import _static
+    from awevsm.vsm.solve import _static
 
     st = _static(kite, awevsm.SolverOptions())
     cl0 = polars.evaluate(kite.polars, st.index, r.alpha_eff, None, st.weight)[0]

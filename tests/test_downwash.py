@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import downwash as dw
-from awevsm import vortex
+from awevsm.analyses import downwash as dw
+from awevsm.vsm import vortex
 
 AR, B = 16.0, 16.0
 

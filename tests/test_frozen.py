@@ -1,4 +1,4 @@
-"""awevsm.frozen: a vortex system built once gives awevsm.solve's results and derivatives.
+"""awevsm.analyses.frozen: a vortex system built once gives awevsm.solve's results and derivatives.
 
 Kept fast: the 12-panel dihedral wing of test_sweep and the small tails kite of the
 test suite, one compiled shape each.
@@ -10,7 +10,7 @@ import pytest
 from conftest import wing
 
 import awevsm
-from awevsm.frozen import freeze, solve_frozen
+from awevsm.analyses.frozen import freeze, solve_frozen
 
 BODY = awevsm.SolverOptions(wake="body")
 KITE = wing(panels=12, dihedral_deg=3.0)
@@ -49,7 +49,7 @@ def test_frozen_equals_solve(system, alpha_deg, beta_deg, rates):
 def test_frozen_matrices_are_the_solve_matrices(system):
     # FrozenSystem.matrices stacks [AIC_cp (3 components), AIC_ac (3), Q_ff]; its block
     # views must be the matrices awevsm.solve builds for the same kite and options.
-    from awevsm.aero import _trefftz_matrix, _vortex_system
+    from awevsm.vsm.solve import _trefftz_matrix, _vortex_system
 
     ref = awevsm.State.create(0.0873, airspeed=1.0)
     panels, _, _, aic, aic_ac = _vortex_system(KITE, ref, BODY)
@@ -83,7 +83,7 @@ def test_frozen_past_stall_falls_back_to_newton():
     assert bool(r.converged) and bool(ref.converged)
     np.testing.assert_allclose(float(r.CL), float(ref.CL), rtol=1e-9)
     # On its own the chord iteration with this reference does not converge there.
-    from awevsm.aero import solve_shared
+    from awevsm.vsm.solve import solve_shared
 
     batch = jax.tree_util.tree_map(lambda x: jax.numpy.asarray(x)[None], st)
     assert not bool(solve_shared(STALL, batch, system.j_inv, BODY).status.converged[0])

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import cli
-from awevsm.lut import build_table, read_table
+from awevsm.analyses.lut import build_table, read_table
+from awevsm.cli import app as cli
 
 # 12 panels, one ΔC_L flap and one δ-polar (thin-airfoil flap) aileron.
 KITE = awevsm.parse_kite(

@@ -1,5 +1,5 @@
 """The built-in megawes against MegAWES' published aero table and operating points
-(awevsm.megawes_table; reference-data.md §2.2–2.4; docs/trim.md §7)."""
+(awevsm.validation.megawes_table; reference-data.md §2.2–2.4; docs/trim.md §7)."""
 
 import math
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import megawes_table as mt
+from awevsm.validation import megawes_table as mt
 
 
 def test_table_slope_is_above_the_lifting_line_bound():
@@ -42,7 +42,7 @@ def test_megawes_against_its_aero_table():
 def test_megawes_trim_in_the_published_range():
     """W = 15 m/s, pitch −6°: R0 within the published circles (203.5–220.0 m) ± 5 %, the
     tension below the traction set-point (1.377 MN) and the design load, α ≤ alphaMax."""
-    from awevsm.trim import TrimConditions, TrimOptions, trim
+    from awevsm.flight.trim import TrimConditions, TrimOptions, trim
 
     kite = awevsm.load_kite("megawes")
     r = trim(

@@ -1,5 +1,5 @@
 """Parasitic drag items and surface cd0: hand-computed loads, AD vs finite differences,
-jit/vmap/grad, overrides and input errors (awevsm.parasitic, docs/kite-format.md)."""
+jit/vmap/grad, overrides and input errors (awevsm.vsm.parasitic, docs/kite-format.md)."""
 
 import copy
 

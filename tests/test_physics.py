@@ -22,7 +22,7 @@ def test_2d_limit_reproduces_polar(long_wing, alpha_deg):
     a = np.deg2rad(alpha_deg)
     r = awevsm.solve(long_wing, awevsm.State.create(a, airspeed=20.0), awevsm.SolverOptions(model="VSM"))
     assert bool(r.converged)
-    cl2d = float(awevsm.polars.evaluate(long_wing.polars, np.array([0]), jnp.array([a]))[0][0])
+    cl2d = float(awevsm.vsm.polars.evaluate(long_wing.polars, np.array([0]), jnp.array([a]))[0][0])
     mid = int(np.argmin(np.abs(np.asarray(r.ac[:, 1]))))
     assert float(r.cl[mid]) == pytest.approx(cl2d, rel=5e-3)
     assert float(r.CL) == pytest.approx(cl2d, rel=5e-3)
@@ -56,9 +56,9 @@ def test_vsm_without_self_term_would_fail_2d_limit():
     a = np.deg2rad(4.0)
     st = awevsm.State.create(a, airspeed=20.0)
     opts = awevsm.SolverOptions(model="VSM")
-    from awevsm.aero import prepare_theta
-    from awevsm.geometry import airfoil_index
-    from awevsm.solver import _Static, solve_gamma
+    from awevsm.vsm.circulation import _Static, solve_gamma
+    from awevsm.vsm.geometry import airfoil_index
+    from awevsm.vsm.solve import prepare_theta
 
     _, _, theta = prepare_theta(k, st, opts)
     panels = awevsm.build_panels(k)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import polars
-from awevsm.geometry import airfoil_blend
+from awevsm.vsm import polars
+from awevsm.vsm.geometry import airfoil_blend
 
 ROOT = Path(__file__).resolve().parents[1]
 XFOIL_SAMPLE = ROOT / "polars" / "xfoil_sample.txt"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import polars, vortex
+from awevsm.vsm import polars, vortex
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +127,7 @@ def test_induction_matrix_matches_direct_sum():
         }
     )
     p = awevsm.build_panels(k)
-    from awevsm.geometry import edge_left
+    from awevsm.vsm.geometry import edge_left
 
     P = jnp.array([[0.7, 0.3, 0.4]])
     aic = vortex.induction_matrix(P, p, jnp.array([1.0, 0.0, 0.0]), 0.0, 5, edge_left(k.spec))
@@ -145,8 +145,8 @@ def test_fixed_parts_plus_semi_infinite_filaments_equal_the_one_pass_matrix(fila
     # awevsm.solve caches induction_fixed per concrete kite and adds the filaments along
     # V∞ per call; the sum must be the one-pass matrix, with cross-surface cores and
     # the own-bound mask, for wake directions with sideslip.
-    from awevsm.aero import _induction_points
-    from awevsm.geometry import edge_left, edge_surface, panel_surface
+    from awevsm.vsm.geometry import edge_left, edge_surface, panel_surface
+    from awevsm.vsm.solve import _induction_points
 
     k = awevsm.load_kite("elliptic-ar16-tails")
     p = awevsm.build_panels(k)
@@ -171,7 +171,7 @@ def test_fixed_parts_plus_semi_infinite_filaments_equal_the_one_pass_matrix(fila
 def test_trefftz_drag_equals_quadratic_form_on_two_surfaces():
     # Two surfaces: two runs of edges. The drag (matrix-free, K·(LΓ)) must equal
     # −½ Γ·QΓ, and Q must equal the per-horseshoe sum of projected 2-D vortices.
-    from awevsm.geometry import edge_left
+    from awevsm.vsm.geometry import edge_left
 
     k = awevsm.parse_kite(
         {

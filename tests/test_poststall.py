@@ -6,10 +6,10 @@ import pytest
 from conftest import wing
 
 import awevsm
-from awevsm import polars
-from awevsm.aero import _static, prepare_theta
-from awevsm.continuation import sweep_alpha
-from awevsm.solver import _scale, residual
+from awevsm.analyses.continuation import sweep_alpha
+from awevsm.vsm import polars
+from awevsm.vsm.circulation import _scale, residual
+from awevsm.vsm.solve import _static, prepare_theta
 
 ALPHAS = np.deg2rad(np.arange(0.0, 25.01, 1.0))
 STATE = awevsm.State.create(0.0, airspeed=20.0)

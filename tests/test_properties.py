@@ -88,7 +88,7 @@ def test_symmetric_kite_at_zero_sideslip(conventional, p, alpha, speed):
         assert abs(float(getattr(r, c))) <= 1e-12, (c, float(getattr(r, c)))
     g = np.asarray(r.gamma)
     for name in ("wing", "ht"):
-        s = awevsm.geometry.surface_slices(kite.spec)[name]
+        s = awevsm.vsm.geometry.surface_slices(kite.spec)[name]
         np.testing.assert_allclose(g[s], g[s][::-1], rtol=0, atol=1e-12 * np.max(np.abs(g)))
 
 

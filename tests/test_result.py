@@ -1,5 +1,5 @@
 """How a Result reaches the caller: one packed buffer, unpacked to NumPy views when
-concrete and to traced arrays under a transformation (awevsm.aero.pack / unpack).
+concrete and to traced arrays under a transformation (awevsm.vsm.solve.pack / unpack).
 
 Kept fast: a 10-panel wing with dihedral and a rate, so every field is non-trivial.
 """
@@ -14,8 +14,8 @@ import pytest
 from conftest import wing
 
 import awevsm
-from awevsm import aero
-from awevsm.frozen import freeze, solve_frozen
+from awevsm.analyses.frozen import freeze, solve_frozen
+from awevsm.vsm import solve as aero
 
 KITE = wing(panels=10, dihedral_deg=4.0)
 STATE = awevsm.State.create(0.09, 0.05, 21.0, 1.2, (0.01, -0.02, 0.03))

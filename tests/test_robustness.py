@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import cli
-from awevsm.avl_export import write_avl
-from awevsm.lut import Table
+from awevsm.analyses.lut import Table
+from awevsm.cli import app as cli
+from awevsm.io.avl_export import write_avl
+from awevsm.io.outputs import write_atomic
 from awevsm.memory import estimate_bytes
-from awevsm.outputs import write_atomic
-from awevsm.polars import read_polar_csv, read_xfoil_polar
+from awevsm.vsm.polars import read_polar_csv, read_xfoil_polar
 
 KITE = "rectangular-ar10"
 ALPHA = math.radians(5.0)
@@ -74,7 +74,7 @@ def test_non_utf8_kite_file(tmp_path, capsys):
 
 
 def test_utf8_bom_is_read(tmp_path):
-    text = (awevsm.kitefile.resources.files("awevsm.kites") / f"{KITE}.toml").read_text()
+    text = (awevsm.io.kitefile.resources.files("awevsm.io.data.kites") / f"{KITE}.toml").read_text()
     plain = awevsm.load_kite(write_kite(tmp_path, text, "plain.toml"))
     p = tmp_path / "bom.toml"
     p.write_bytes(b"\xef\xbb\xbf" + text.encode())
@@ -383,7 +383,7 @@ def test_solve_rejects_wrong_types_and_shapes():
 
 
 def test_trim_conditions_checks():
-    from awevsm import trim as T
+    from awevsm.flight import trim as T
 
     k = awevsm.load_kite("megawes")
     with pytest.raises(awevsm.InputError) as e:
@@ -468,7 +468,7 @@ def file_size_limit(nbytes):
 
 def _table():
     axes = {"alpha_deg": np.arange(40.0), "beta_deg": np.array([0.0])}
-    data = {c: np.full((40, 1), 0.123456789) for c in awevsm.lut.COEFFICIENTS}
+    data = {c: np.full((40, 1), 0.123456789) for c in awevsm.analyses.lut.COEFFICIENTS}
     data.update(converged=np.ones((40, 1)), residual=np.zeros((40, 1)))
     return Table(axes=axes, data=data, meta={"kite": "k"})
 
@@ -494,7 +494,7 @@ def test_failed_avl_export_leaves_nothing(tmp_path, capsys):
     assert e.value.field == "FILE"
     assert list(tmp_path.iterdir()) == []
     write_avl(k, out)  # no --force needed: nothing was left behind
-    assert out.read_text().startswith(awevsm.avl_export.avl_text(k).splitlines()[0])
+    assert out.read_text().startswith(awevsm.io.avl_export.avl_text(k).splitlines()[0])
 
 
 def test_write_atomic_keeps_the_old_file_and_its_mode(tmp_path):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm.loads import rotation_cm
+from awevsm.vsm.loads import rotation_cm
 
 OPTS = awevsm.SolverOptions(wake="body")
 ALPHA = 2.0

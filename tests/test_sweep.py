@@ -22,9 +22,9 @@ import pytest
 from conftest import wing
 
 import awevsm
-from awevsm import cli
-from awevsm.continuation import sweep_alpha
-from awevsm.sweep import _vmapped, batch_shape, broadcast_states, grid
+from awevsm.analyses.continuation import sweep_alpha
+from awevsm.analyses.sweep import _vmapped, batch_shape, broadcast_states, grid
+from awevsm.cli import app as cli
 
 KITE = wing(panels=12, dihedral_deg=3.0)
 COEFFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "CDi_ff")
@@ -33,7 +33,7 @@ BETAS = np.deg2rad([0.0, 6.0])
 RATES = (0.01, -0.02, 0.03)
 
 
-SWEEP = importlib.import_module("awevsm.sweep")  # the module (awevsm.sweep is the function)
+SWEEP = importlib.import_module("awevsm.analyses.sweep")
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -201,7 +201,7 @@ def test_chord_sweep_equals_newton_through_stall():
     np.testing.assert_allclose(chord.gamma, newton.gamma, rtol=1e-9, atol=1e-12)
     # The fallback did happen: on its own the chord iteration leaves points past stall
     # unconverged, and those are flagged, not returned as NaN.
-    from awevsm.aero import reference_inverse, solve_shared
+    from awevsm.vsm.solve import reference_inverse, solve_shared
 
     flat = jax.tree_util.tree_map(lambda x: jnp.asarray(x.reshape((alphas.size * 2,) + x.shape[2:])), st)
     j_inv = reference_inverse(
@@ -262,7 +262,7 @@ def test_warm_start_follows_the_branch_through_stall():
 
 @pytest.mark.slow
 def test_gauss_linear_solve_matches_lapack_and_differentiates():
-    from awevsm.solver import gauss_lu_factor, gauss_lu_solve
+    from awevsm.vsm.circulation import gauss_lu_factor, gauss_lu_solve
 
     rng = np.random.default_rng(3)
     a = np.eye(9) + rng.standard_normal((9, 9))

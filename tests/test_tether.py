@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import fsolve
 
 import awevsm
-from awevsm.tether import (
+from awevsm.flight.tether import (
     MEGAWES_TETHER,
     LumpedOptions,
     TetherProperties,

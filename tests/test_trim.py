@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 import awevsm
-from awevsm import trim as T
-from awevsm import trim_cli
+from awevsm.cli import trim as trim_cli
+from awevsm.flight import trim as T
 
 TOL = 1e-9
 MAX_IT = 15
@@ -288,7 +288,7 @@ def test_kite_file_mass_and_tether_tables():
     assert awevsm.load_kite("elliptic-ar16-tails").controls == ("elevator", "aileron", "rudder")
     z = awevsm.load_kite("zefiro-class")
     assert float(T.mass_properties(z)["mass"]) == 25.0
-    text = resources.files("awevsm.kites").joinpath("zefiro-class.toml").read_text()
+    text = resources.files("awevsm.io.data.kites").joinpath("zefiro-class.toml").read_text()
     assert "NOT the published" in text and "ASSUMED" in text
     k2 = awevsm.apply_overrides(k, ["mass.mass=7000", "tether.attachment=1.5,0,0.2"])
     assert float(k2.params["mass"]["mass"]) == 7000.0
@@ -305,8 +305,8 @@ def test_kite_file_mass_and_tether_tables():
 
 def test_import_stays_warning_free_and_lazy():
     code = (
-        "import sys, warnings; warnings.simplefilter('error'); import awevsm, awevsm.trim, awevsm.tether, "
-        "awevsm.trim_cli; assert 'jaxopt' not in sys.modules, 'jaxopt imported eagerly'"
+        "import sys, warnings; warnings.simplefilter('error'); import awevsm, awevsm.flight.trim, awevsm.flight.tether, "
+        "awevsm.cli.trim; assert 'jaxopt' not in sys.modules, 'jaxopt imported eagerly'"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
@@ -387,7 +387,7 @@ def test_kite_file_trim_pitch_is_the_default_pitch():
     """megawes.toml's [trim] pitch_deg is the realistic trim's pitch (megawes_table), used
     when no pitch is given; an explicit pitch wins; a kite without the table trims at 0;
     an out-of-range value names the field."""
-    from awevsm.megawes_table import TRIM_PITCH_DEG
+    from awevsm.validation.megawes_table import TRIM_PITCH_DEG
 
     kite = awevsm.load_kite("megawes")
     assert kite.spec.trim_pitch == pytest.approx(np.deg2rad(TRIM_PITCH_DEG), abs=1e-15)

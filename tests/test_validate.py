@@ -3,8 +3,8 @@
 import pytest
 
 import awevsm
-from awevsm import validate
-from awevsm.cli import main
+from awevsm.cli.app import main
+from awevsm.validation import report as validate
 
 
 @pytest.mark.slow  # ~13 s; CI also runs the full `awevsm validate` before the tests

@@ -1,4 +1,4 @@
-"""The derivative rule of the induced velocity along the wake direction (awevsm.wake).
+"""The derivative rule of the induced velocity along the wake direction (awevsm.vsm.wake).
 
 The rule replaces the tangent of the induction matrix; its derivatives of first and
 second order, forward and reverse, must equal plain AD through the matrix.
@@ -11,7 +11,9 @@ import pytest
 from conftest import wing
 
 import awevsm
-from awevsm import aero, solver, wake
+from awevsm.vsm import circulation as solver
+from awevsm.vsm import solve as aero
+from awevsm.vsm import wake
 
 KITE = wing("tapered", span=8.0, root_chord=1.0, tip_chord=0.6, panels=6, dihedral_deg=8.0, sweep_deg=12.0)
 AB0 = jnp.array([0.1, 0.07])  # α, β [rad]
@@ -23,7 +25,7 @@ PANELS = awevsm.build_panels(KITE)
 
 def _induced(ab, scale, options, fixed_path, rule):
     """Induced velocities (2N·3,) at the control points and aerodynamic centres, from
-    awevsm.wake.induced (``rule``) or the plain product with the matrix, at (α, β) =
+    awevsm.vsm.wake.induced (``rule``) or the plain product with the matrix, at (α, β) =
     ``ab``. ``scale`` (1,) scales the whole geometry, so that its tangent reaches every
     array the matrices are built from (the kite builder stays out of these programs)."""
     state = awevsm.State.create(alpha=ab[0], beta=ab[1], airspeed=15.0)

@@ -1,0 +1,5 @@
+"""The ``awevsm`` command line (the only part of awevsm that prints)."""
+
+from awevsm.cli.app import main
+
+__all__ = ["main"]

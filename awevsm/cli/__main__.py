@@ -1,0 +1,7 @@
+"""``python -m awevsm.cli``: the same as the ``awevsm`` command."""
+
+import sys
+
+from awevsm.cli.app import main
+
+sys.exit(main())

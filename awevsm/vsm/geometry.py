@@ -1,0 +1,668 @@
+"""Geometry: surfaces, kites, and their discretisation into lifting-line panels.
+
+Axes are AVL's geometry axes: x downstream (leading edge to trailing edge), y to the
+right wing, z up. Lengths in metres, angles in radians in the Python API (degrees in
+kite files).
+
+A :class:`Kite` is a pytree. Its *structure* (which surfaces, planform kinds, panel
+counts, spacing, airfoil names) is static metadata; its *parameters* (spans, chords,
+dihedral, sweep, twist, origins, explicit section coordinates) are arrays. The panel
+builder :func:`build_panels` is a pure function of that pytree, so every panel quantity
+is differentiable with respect to every parameter, and one compiled function serves all
+kites of the same structure.
+
+Panelling. Panel edges sit at stations ``t_k`` along the span, spaced ``"cosine"``
+(clustered at the ends; for a mirrored surface ``t_k = −cos(πk/N)`` over the whole
+span) or ``"linear"``. Panel-wise quantities (chord, twist, aerodynamic centre) are
+evaluated at the cosine midpoints ``t_{k+½}`` (Phillips & Snyder 2000), which makes the
+elliptic wing converge fast. Sections are streamwise (chords along x); twist rotates the
+chord about the leading edge, nose up positive, as in AVL. A mirrored surface whose
+first section is off the centreline (``SurfaceSpec.gap``) is two strips, one per half,
+each spaced on its own; surfaces of one ``component`` see each other's vortices
+without the cross-surface core.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from awevsm._math import dot3
+from awevsm._xla import materialize
+from awevsm.errors import InputError
+from awevsm.vsm.polars import PolarSet
+
+__all__ = [
+    "ControlSpec",
+    "SurfaceSpec",
+    "KiteSpec",
+    "Kite",
+    "Panels",
+    "airfoil_blend",
+    "build_panels",
+    "control_matrix",
+    "panel_component",
+    "edge_component",
+    "polar_control_problems",
+    "reference_values",
+    "surface_ends",
+]
+
+PLANFORMS = ("elliptic", "rectangular", "tapered")
+_EPS2 = 1e-30
+
+
+def _norm(v):
+    """|v| over a trailing axis of 3 (safe at zero), elementwise: no reduction kernel."""
+    return jnp.sqrt(dot3(v, v) + _EPS2)
+
+
+def _unit(v):
+    return v / _norm(v)[..., None]
+
+
+@dataclasses.dataclass(frozen=True)
+class SurfaceSpec:
+    """Static description of one lifting surface (hashable).
+
+    ``kind`` is ``"parametric"`` (``planform`` set) or ``"explicit"`` (sections given,
+    ``section_s`` holds their static spanwise stations in [0, 1] along the full,
+    possibly mirrored, surface and ``section_src``/``section_flip`` map full sections
+    to the given ones). ``airfoils`` holds one name per (given) section, or one name for
+    a parametric surface. Control surfaces are listed in :attr:`KiteSpec.controls`.
+
+    ``component`` groups surfaces into lifting bodies (AVL's COMPONENT): vortices seen
+    from a surface of another component get the cross-surface core
+    (``SolverOptions.core_cross``), those of the same component do not, so abutting
+    surfaces of one component act as one surface. None: a component of its own.
+    ``gap``: a mirrored explicit surface whose first section is off the centreline; its
+    halves are separate strips (:meth:`runs`), as AVL's ``YDUPLICATE``.
+    """
+
+    name: str
+    kind: str
+    panels: int
+    spacing: str = "cosine"
+    mirror: bool = True
+    vertical: bool = False
+    planform: str | None = None
+    airfoils: tuple[str, ...] = ("thin",)
+    section_s: tuple[float, ...] = ()
+    section_src: tuple[int, ...] = ()
+    section_flip: tuple[bool, ...] = ()
+    component: int | None = None
+    gap: bool = False
+
+    # ---- static stations -------------------------------------------------------
+    def runs(self) -> tuple[tuple[int, int], ...]:
+        """Panel index ranges ``(start, stop)`` of the surface's unbroken strips: one,
+        or two for a mirrored surface with a root gap (``gap``: its halves are not
+        joined across the centreline and each sheds its own root vortex)."""
+        if self.gap:
+            h = self.panels // 2
+            return ((0, h), (h, self.panels))
+        return ((0, self.panels),)
+
+    @property
+    def n_edges(self) -> int:
+        """Number of panel edges: N + 1 per unbroken strip."""
+        return self.panels + len(self.runs())
+
+    def panel_left(self) -> np.ndarray:
+        """Static (N,) index of each panel's left edge in :meth:`stations`' edges."""
+        return np.concatenate([np.arange(a, b) + k for k, (a, b) in enumerate(self.runs())])
+
+    def gap_halves(self) -> tuple[float, float]:
+        """``(s_left_root, s_right_root)``: the arc-length stations of the two root
+        sections of a surface with a root gap (the left half is [0, s_l], the right
+        [s_r, 1])."""
+        n = len(self.section_src) // 2
+        return self.section_s[n - 1], self.section_s[n]
+
+    def stations(self) -> tuple[np.ndarray, np.ndarray]:
+        """Edge stations (:attr:`n_edges`,) and panel stations (N,) in the surface
+        coordinate t.
+
+        Mirrored parametric surfaces use t ∈ [−1, 1]; everything else t ∈ [0, 1]. A
+        surface with a root gap is spaced on each half alone, the gap left out.
+        """
+        if self.gap:
+            h = self.panels // 2
+            k, km = np.arange(h + 1, dtype=float), np.arange(h, dtype=float) + 0.5
+            if self.spacing == "cosine":  # clustered at both ends: the root is free too
+                e01, m01 = 0.5 * (1 - np.cos(np.pi * k / h)), 0.5 * (1 - np.cos(np.pi * km / h))
+            else:
+                e01, m01 = k / h, km / h
+            s_l, _ = self.gap_halves()
+            left_e, left_m = s_l * e01, s_l * m01
+            # The right half is the left one reflected, so the halves mirror exactly.
+            return np.concatenate([left_e, 1 - left_e[::-1]]), np.concatenate([left_m, 1 - left_m[::-1]])
+        n = self.panels
+        k = np.arange(n + 1, dtype=float)
+        km = np.arange(n, dtype=float) + 0.5
+        if self.spacing == "cosine":
+            edge, mid = -np.cos(np.pi * k / n), -np.cos(np.pi * km / n)
+        else:
+            edge, mid = -1 + 2 * k / n, -1 + 2 * km / n
+        # Exactly antisymmetric stations, so mirrored kites are symmetric to rounding.
+        edge, mid = 0.5 * (edge - edge[::-1]), 0.5 * (mid - mid[::-1])
+        if not (self.kind == "parametric" and self.mirror):
+            edge, mid = (edge + 1) / 2, (mid + 1) / 2
+        return edge, mid
+
+
+CONTROL_KINDS = ("symmetric", "antisymmetric")
+CONTROL_MODELS = ("delta_cl", "polar")
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlSpec:
+    """Static description of one control surface (hashable); see ``docs/kite-format.md``.
+
+    ``surface`` names the lifting surface it acts on, ``span = (η0, η1)`` the part of
+    the semispan it covers (fraction from the root; the whole span of a surface that is
+    not mirrored). ``kind`` is ``"symmetric"`` (both sides alike: flaps, elevator,
+    rudder) or ``"antisymmetric"`` (ailerons: the right side gets +u, the left −u).
+    ``model`` says what the input u is: ``"delta_cl"`` a ΔC_L added to the section c_l,
+    ``"polar"`` a flap deflection δ [rad] fed to the δ-polars. ``chord_fraction`` is the
+    flap chord c_f/c (thin-airfoil flap theory; informational for tabulated δ-polars).
+    Sign conventions (AVL's): positive = trailing edge down on horizontal surfaces
+    (right side for ailerons), trailing edge left (toward −y) on vertical ones.
+    """
+
+    name: str
+    surface: str
+    kind: str = "symmetric"
+    span: tuple[float, float] = (0.0, 1.0)
+    chord_fraction: float = 0.25
+    model: str = "delta_cl"
+
+
+@dataclasses.dataclass(frozen=True)
+class KiteSpec:
+    """Static structure of a kite: its name, surfaces and controls (hashable)."""
+
+    name: str
+    surfaces: tuple[SurfaceSpec, ...]
+    controls: tuple[ControlSpec, ...] = ()
+    #: The ``[[parasitic]]`` items (``awevsm.vsm.parasitic.ParasiticSpec``); their numbers
+    #: are ``Kite.params[item.name]``.
+    parasitic: tuple = ()
+    #: The default trim pitch θ [rad] of the kite file's ``[trim]`` table (None: 0).
+    trim_pitch: float | None = None
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        """Control names in the order of ``State.controls``."""
+        return tuple(c.name for c in self.controls)
+
+    def components(self) -> np.ndarray:
+        """Static (S,) component number of each surface; a surface whose ``component``
+        is None gets a number of its own."""
+        given = [s.component for s in self.surfaces if s.component is not None]
+        nxt = max(given, default=-1) + 1
+        out = []
+        for s in self.surfaces:
+            if s.component is None:
+                out.append(nxt)
+                nxt += 1
+            else:
+                out.append(s.component)
+        return np.asarray(out, dtype=int)
+
+    @property
+    def n_panels(self) -> int:
+        return sum(s.panels for s in self.surfaces)
+
+    @property
+    def airfoil_names(self) -> tuple[str, ...]:
+        seen: list[str] = []
+        for s in self.surfaces:
+            for a in s.airfoils:
+                if a not in seen:
+                    seen.append(a)
+        return tuple(seen)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Kite:
+    """A kite: static structure, differentiable parameters, reference values, polars.
+
+    Attributes:
+        params: ``{surface_name: {parameter: array}}``. Parametric surfaces hold
+            ``span, root_chord, tip_chord, dihedral, sweep, twist, incidence`` (m, rad)
+            and ``origin`` (3,) [m], the root leading edge. Explicit surfaces hold
+            ``leading_edge`` (n, 3), ``chord`` (n,), ``twist`` (n,) of the given sections.
+            A surface given a ``cd0`` holds it too (added to its section drag).
+            ``params["mass"]``, ``params["tether"]`` and one entry per parasitic item
+            (``awevsm.vsm.parasitic``) hold the rest of the kite file's numbers.
+        reference: any of ``area`` [m²], ``span`` [m], ``chord`` [m], ``point`` (3,) [m];
+            missing entries default from the first surface (projected area, span, mean
+            aerodynamic chord) and the origin.
+        polars: the stacked airfoil tables.
+        spec: the static structure.
+    """
+
+    params: dict
+    reference: dict
+    polars: PolarSet
+    spec: KiteSpec = dataclasses.field(metadata=dict(static=True))
+    source: str = dataclasses.field(default="", metadata=dict(static=True))
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def controls(self) -> tuple[str, ...]:
+        """Names of the kite's controls, in the order of ``State.controls``."""
+        return self.spec.control_names
+
+    def without(self, *surfaces: str) -> Kite:
+        """A copy without the named surfaces (and the controls that act on them).
+
+        The reference values are kept, so coefficients stay comparable (e.g. moments
+        with and without the horizontal tail, thesis §3.4).
+        """
+        names = [s.name for s in self.spec.surfaces]
+        for n in surfaces:
+            if n not in names:
+                raise InputError("surface", n, f"one of {names}")
+        ref = dict(reference_values(self))
+        keep = tuple(s for s in self.spec.surfaces if s.name not in surfaces)
+        if not keep:
+            raise InputError("surface", list(surfaces), "at least one surface left")
+        ctl = tuple(c for c in self.spec.controls if c.surface not in surfaces)
+        spec = dataclasses.replace(self.spec, surfaces=keep, controls=ctl)
+        params = {k: v for k, v in self.params.items() if k not in surfaces}
+        return dataclasses.replace(self, spec=spec, params=params, reference=ref)
+
+    def replace(self, **params) -> Kite:
+        """A copy with parameters replaced, keys ``"surface.param"`` (SI, radians),
+        ``"reference.area"`` etc., ``"mass.cg"``, ``"tether.cd"``.
+
+        An unknown key is an :class:`InputError`. A concrete value is checked as in a
+        kite file (:func:`awevsm.checks.check_param`: its shape, finite, in range; then
+        the whole-surface checks); a traced value (inside ``jit``/``vmap``/``grad``)
+        cannot be checked and is taken as given.
+        """
+        from awevsm.checks import check_geometry, check_param, is_concrete, param_group
+
+        new = {k: dict(v) for k, v in self.params.items()}
+        ref = dict(self.reference)
+        concrete = True
+        for key, value in params.items():
+            surf, _, p = key.partition(".")
+            if surf == "reference":
+                if p not in ("area", "span", "chord", "point"):
+                    raise InputError(
+                        key, value, "one of reference.area, reference.span, reference.chord, reference.point"
+                    )
+                ref[p] = jnp.asarray(check_param(key, "reference", p, value), dtype=float)
+                continue
+            if surf not in new or p not in new[surf]:
+                known = [f"{s}.{q}" for s, d in self.params.items() for q in d]
+                raise InputError(key, value, f"one of {known} or reference.*")
+            group = param_group(self, surf)
+            if is_concrete(value):
+                value = check_param(key, group, p, value, shape=tuple(np.shape(new[surf][p])))
+            else:
+                concrete = False
+            new[surf][p] = jnp.asarray(value, dtype=float)
+        out = dataclasses.replace(self, params=new, reference=ref)
+        if concrete and params:
+            check_geometry(out)
+        return out
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Panels:
+    """Lifting-line panels of a whole kite, concatenated over surfaces. Shapes (N, ...).
+
+    ``A → B`` is the bound vortex on the quarter-chord line; ``A_te``/``B_te`` the
+    trailing-edge points behind A and B (5-filament legs). ``ac`` is the aerodynamic
+    centre (quarter chord, panel station), ``x_hat, y_hat, z_hat`` the section frame
+    (chordwise LE→TE including twist, spanwise ⟂ x, normal), ``width`` the span of
+    the panel projected normal to x, ``chord`` the section chord. ``edges`` and
+    ``edges_te`` (E, 3) are the panel edges (quarter chord and trailing edge) of every
+    surface, N_s + 1 per unbroken strip (two strips on a surface with a root gap),
+    shared by neighbouring horseshoes; ``edge_chord`` is
+    the mean chord and ``edge_width`` the mean width of the panels that meet at an edge
+    (the core length scales of the trailing filaments shed there).
+    """
+
+    A: jax.Array
+    B: jax.Array
+    A_te: jax.Array
+    B_te: jax.Array
+    ac: jax.Array
+    x_hat: jax.Array
+    y_hat: jax.Array
+    z_hat: jax.Array
+    chord: jax.Array
+    width: jax.Array
+    edges: jax.Array
+    edges_te: jax.Array
+    edge_chord: jax.Array
+    edge_width: jax.Array
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[0]
+
+    def control_points(self, model: str) -> jax.Array:
+        """Three-quarter chord (``"VSM"``) or quarter chord (``"LLT"``) points."""
+        if model == "LLT":
+            return self.ac
+        return self.ac + 0.5 * self.chord[:, None] * self.x_hat
+
+
+# ----------------------------------------------------------------------- builders
+
+
+def _parametric_sections(spec: SurfaceSpec, p: dict, t: np.ndarray, xp=jnp):
+    """Leading edge (n,3), chord (n,), twist (n,), at stations t (static); ``xp``:
+    ``numpy`` for concrete parameters on the host (no eager XLA dispatch)."""
+    eta = np.abs(t)
+    sign = np.sign(t) if spec.mirror else np.ones_like(t)
+    half = p["span"] / 2 if spec.mirror else p["span"]
+    c_root = p["root_chord"]
+    if spec.planform == "elliptic":
+        chord = c_root * xp.asarray(np.sqrt(np.clip(1 - eta**2, 0.0, None)))
+    elif spec.planform == "rectangular":
+        chord = c_root * xp.ones_like(xp.asarray(eta))
+    else:
+        chord = c_root + (p["tip_chord"] - c_root) * eta
+    s = eta * half  # spanwise distance, projected
+    x_qc = c_root / 4 + s * xp.tan(p["sweep"])
+    x_le = x_qc - chord / 4
+    if spec.vertical:
+        y = xp.zeros_like(s) - s * xp.tan(p["dihedral"])
+        z = s
+    else:
+        y = sign * s
+        z = s * xp.tan(p["dihedral"])
+    le = p["origin"] + xp.stack([x_le, y, z], axis=-1)
+    twist = p["incidence"] + p["twist"] * eta
+    return le, chord, twist
+
+
+def _explicit_sections(spec: SurfaceSpec, p: dict, t: np.ndarray, xp=jnp):
+    """Piecewise-linear interpolation between given sections, at stations t."""
+    s = np.asarray(spec.section_s)
+    src = np.asarray(spec.section_src)
+    flip = np.where(np.asarray(spec.section_flip), -1.0, 1.0)
+    le = p["leading_edge"][src] * xp.asarray(np.stack([np.ones_like(flip), flip, np.ones_like(flip)], -1))
+    chord = p["chord"][src]
+    twist = p["twist"][src]
+    i = np.clip(np.searchsorted(s, t, side="right") - 1, 0, s.size - 2)
+    w = np.clip((t - s[i]) / (s[i + 1] - s[i]), 0.0, 1.0)
+
+    def lerp(v):
+        wv = w.reshape((-1,) + (1,) * (v.ndim - 1))
+        return (1 - wv) * v[i] + wv * v[i + 1]
+
+    return lerp(le), lerp(chord), lerp(twist)
+
+
+def _surface_panels(spec: SurfaceSpec, p: dict):
+    edge_t, mid_t = spec.stations()
+    runs = spec.runs()
+    if len(runs) == 1:
+        return _strip_panels(spec, p, edge_t, mid_t)
+    # A root gap: each half is its own strip of horseshoes (edges of its own).
+    parts, e = [], 0
+    for a, b in runs:
+        parts.append(_strip_panels(spec, p, edge_t[e : e + b - a + 1], mid_t[a:b]))
+        e += b - a + 1
+    return {k: jnp.concatenate([q[k] for q in parts], axis=0) for k in parts[0]}
+
+
+def _strip_panels(spec: SurfaceSpec, p: dict, edge_t: np.ndarray, mid_t: np.ndarray):
+    """Panels of one unbroken strip, edges at the stations edge_t (static)."""
+    sections = _parametric_sections if spec.kind == "parametric" else _explicit_sections
+    le_e, c_e, th_e = sections(spec, p, edge_t)
+    le_m, c_m, th_m = sections(spec, p, mid_t)
+
+    ex = np.array([1.0, 0.0, 0.0])
+    # Spanwise direction of each panel, projected normal to x (streamwise sections).
+    d_le = le_e[1:] - le_e[:-1]
+    span_vec = jnp.stack([jnp.zeros_like(d_le[:, 0]), d_le[:, 1], d_le[:, 2]], axis=-1)
+    width = _norm(span_vec)
+    c_pad = jnp.concatenate([c_m[:1], c_m, c_m[-1:]])
+    edge_chord = 0.5 * (c_pad[:-1] + c_pad[1:])
+    w_pad = jnp.concatenate([width[:1], width, width[-1:]])
+    edge_width = 0.5 * (w_pad[:-1] + w_pad[1:])
+    y_hat = span_vec / width[:, None]
+    n_mid = jnp.stack([jnp.zeros_like(y_hat[:, 0]), -y_hat[:, 2], y_hat[:, 1]], axis=-1)  # x̂ × ŷ
+    # Edge normals: mean of the adjacent panels' normals (ends: their only panel).
+    n_pad = jnp.concatenate([n_mid[:1], n_mid, n_mid[-1:]], axis=0)
+    n_edge = _unit(n_pad[:-1] + n_pad[1:])
+
+    def chord_dir(theta, n):
+        return jnp.cos(theta)[:, None] * ex - jnp.sin(theta)[:, None] * n
+
+    cd_e = chord_dir(th_e, n_edge)
+    qc_e = le_e + 0.25 * c_e[:, None] * cd_e
+    te_e = le_e + c_e[:, None] * cd_e
+    x_hat = chord_dir(th_m, n_mid)
+    z_hat = jnp.sin(th_m)[:, None] * ex + jnp.cos(th_m)[:, None] * n_mid
+    # The aerodynamic centre lies on the panel's own bound vortex, at the fraction of
+    # the panel where its station sits: a panel that spans a dihedral kink (the root
+    # panel of an odd panel count) is straight from A to B, and a point off that line
+    # would see its own bound vortex.
+    frac = jnp.asarray((mid_t - edge_t[:-1]) / (edge_t[1:] - edge_t[:-1]))[:, None]
+    ac = (1 - frac) * qc_e[:-1] + frac * qc_e[1:]
+    return dict(
+        A=qc_e[:-1], B=qc_e[1:], A_te=te_e[:-1], B_te=te_e[1:], ac=ac,
+        x_hat=x_hat, y_hat=y_hat, z_hat=z_hat, chord=c_m, width=width,
+        edges=qc_e, edges_te=te_e, edge_chord=edge_chord, edge_width=edge_width,
+    )  # fmt: skip
+
+
+def surface_ends(spec: SurfaceSpec, p: dict) -> list[tuple[np.ndarray, float]]:
+    """Leading edge (3,) and chord of the end sections of each unbroken strip of a
+    surface (host NumPy, for static checks on concrete parameters)."""
+    edge_t, _ = spec.stations()
+    sections = _parametric_sections if spec.kind == "parametric" else _explicit_sections
+    p = {k: np.asarray(v) for k, v in p.items()}
+    out, e = [], 0
+    for a, b in spec.runs():
+        t = np.array([edge_t[e], edge_t[e + b - a]])
+        le, chord, _ = sections(spec, p, t, xp=np)
+        out += [(np.asarray(le[k]), float(chord[k])) for k in (0, 1)]
+        e += b - a + 1
+    return out
+
+
+def build_panels(kite: Kite) -> Panels:
+    """Discretise every surface of ``kite`` and concatenate the panels.
+
+    Pure and jittable; differentiable in all of ``kite.params``.
+    """
+    parts = [_surface_panels(s, kite.params[s.name]) for s in kite.spec.surfaces]
+    panels = Panels(**{k: jnp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
+    # Fused into their (M, N) consumers, XLA would evaluate the stations' sin/cos once
+    # per matrix entry (awevsm._xla).
+    return materialize(panels)
+
+
+def edge_left(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) index of each panel's left edge (A) in ``Panels.edges``.
+
+    Surfaces have N_s + 1 edges each (N_s + 2 with a root gap,
+    :attr:`SurfaceSpec.n_edges`); the right edge (B) is ``edge_left + 1``.
+    """
+    out, e = [], 0
+    for s in spec.surfaces:
+        out.append(e + s.panel_left())
+        e += s.n_edges
+    return np.concatenate(out)
+
+
+def panel_surface(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) surface number of each panel."""
+    return np.concatenate([np.full(s.panels, i) for i, s in enumerate(spec.surfaces)])
+
+
+def edge_surface(spec: KiteSpec) -> np.ndarray:
+    """Static (E,) surface number of each panel edge."""
+    return np.concatenate([np.full(s.n_edges, i) for i, s in enumerate(spec.surfaces)])
+
+
+def panel_component(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) component number of each panel (:meth:`KiteSpec.components`)."""
+    return spec.components()[panel_surface(spec)]
+
+
+def edge_component(spec: KiteSpec) -> np.ndarray:
+    """Static (E,) component number of each panel edge."""
+    return spec.components()[edge_surface(spec)]
+
+
+def surface_slices(spec: KiteSpec) -> dict[str, slice]:
+    """Panel index range of each surface in :func:`build_panels`' ordering."""
+    out, i = {}, 0
+    for s in spec.surfaces:
+        out[s.name] = slice(i, i + s.panels)
+        i += s.panels
+    return out
+
+
+def airfoil_blend(spec: KiteSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Static spanwise airfoil blending: index pairs (N, 2) and weights (N,).
+
+    Panel i evaluates ``(1 − w_i) polar[index[i, 0]] + w_i polar[index[i, 1]]``, the
+    indices pointing into ``spec.airfoil_names``. On an explicit surface the pair is
+    the airfoils of the two sections around the panel's station and w its linear
+    position between them (by arc length, like chord and twist); a parametric surface
+    (one airfoil) and panels between two sections of the same airfoil get w = 0.
+    """
+    names = spec.airfoil_names
+    idx: list[tuple[int, int]] = []
+    wts: list[float] = []
+    for s in spec.surfaces:
+        if s.kind == "parametric" or len(set(s.airfoils)) == 1:
+            a = names.index(s.airfoils[0])
+            idx += [(a, a)] * s.panels
+            wts += [0.0] * s.panels
+            continue
+        _, mid = s.stations()
+        ss = np.asarray(s.section_s)
+        src = np.asarray(s.section_src)
+        sec = np.clip(np.searchsorted(ss, mid, side="right") - 1, 0, ss.size - 2)
+        w = np.clip((mid - ss[sec]) / (ss[sec + 1] - ss[sec]), 0.0, 1.0)
+        for j, wj in zip(sec, w, strict=True):
+            a, b = names.index(s.airfoils[src[j]]), names.index(s.airfoils[src[j + 1]])
+            idx.append((a, b))
+            wts.append(0.0 if a == b else float(wj))
+    return np.asarray(idx, dtype=int).reshape(-1, 2), np.asarray(wts, dtype=float)
+
+
+def airfoil_index(spec: KiteSpec) -> np.ndarray:
+    """Static (N,) index of each panel's dominant airfoil (larger blend weight).
+
+    Kept for code that evaluates one airfoil per panel; the solver itself uses
+    :func:`airfoil_blend`.
+    """
+    idx, w = airfoil_blend(spec)
+    return np.where(w > 0.5, idx[:, 1], idx[:, 0])
+
+
+def _covered(lo: float, hi: float, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Length of [a, b] ∩ [lo, hi], elementwise."""
+    return np.clip(np.minimum(b, hi) - np.maximum(a, lo), 0.0, None)
+
+
+def control_matrix(spec: KiteSpec) -> np.ndarray:
+    """Static (N, C) effect of each control input on each panel, in the section frame.
+
+    Entry (i, c) is the gain g times the fraction of panel i's span covered by control
+    c (1 inside, 0 outside, in between for a panel cut by an edge of ``span``). The
+    section sees ``g·u``: ``g = +1`` on horizontal surfaces and on the right side of
+    an antisymmetric control, −1 on its left side, and −1 on vertical surfaces (the
+    section's positive c_l points to −y there, and a positive rudder, trailing edge
+    left, pushes the fin to +y).
+    """
+    n = spec.n_panels
+    out = np.zeros((n, len(spec.controls)))
+    sl = surface_slices(spec)
+    by_name = {s.name: s for s in spec.surfaces}
+    for c, ctl in enumerate(spec.controls):
+        s = by_name[ctl.surface]
+        edge, _ = s.stations()
+        lo = s.panel_left()
+        eta0, eta1 = ctl.span
+        if s.mirror:
+            # Centred coordinate: −1 (left tip) … 0 (root) … 1 (right tip); with a root
+            # gap, 0 is either half's root section.
+            if s.gap:
+                s_l, s_r = s.gap_halves()
+                t = np.where(edge <= s_l, edge / s_l - 1, (edge - s_r) / (1 - s_r))
+            else:
+                t = edge if s.kind == "parametric" else 2 * edge - 1
+            a, b = t[lo], t[lo + 1]
+            right = _covered(eta0, eta1, a, b)
+            left = _covered(-eta1, -eta0, a, b)
+            sign_left = -1.0 if ctl.kind == "antisymmetric" else 1.0
+            frac = (right + sign_left * left) / (b - a)
+        else:
+            a, b = edge[lo], edge[lo + 1]
+            frac = _covered(eta0, eta1, a, b) / (b - a)
+        # Snap round-off slivers (a control edge on a panel edge) to exact 0 and ±1.
+        frac = np.where(np.abs(frac) < 1e-12, 0.0, frac)
+        frac = np.where(np.abs(np.abs(frac) - 1) < 1e-12, np.sign(frac), frac)
+        gain = -1.0 if s.vertical else 1.0
+        out[sl[s.name], c] = gain * frac
+    return out
+
+
+def polar_control_problems(spec: KiteSpec, polars: PolarSet) -> list[tuple[int, str]]:
+    """``(control number, airfoil name)`` for each ``model = "polar"`` control acting on
+    a panel whose airfoil has neither a δ-polar nor the thin-airfoil flap model."""
+    if not any(c.model == "polar" for c in spec.controls):
+        return []
+    B = control_matrix(spec)
+    idx, w = airfoil_blend(spec)
+    ok = polars.thin | polars.has_delta
+    bad_panel = ((1 - w) > 0) & ~ok[idx[:, 0]] | (w > 0) & ~ok[idx[:, 1]]
+    out = []
+    for c, ctl in enumerate(spec.controls):
+        hit = (B[:, c] != 0) & bad_panel
+        if ctl.model == "polar" and hit.any():
+            i = int(np.flatnonzero(hit)[0])
+            k = idx[i, 0] if not ok[idx[i, 0]] else idx[i, 1]
+            out.append((c, polars.names[k]))
+    return out
+
+
+def reference_values(kite: Kite, panels: Panels | None = None) -> dict[str, Any]:
+    """Reference area, span, chord and moment point, with defaults filled in.
+
+    Defaults come from the first surface: projected area Σ c·w, span (extent of the
+    panel edges normal to x), mean aerodynamic chord Σ c²w / Σ cw; the point is the
+    origin.
+    """
+    ref = dict(kite.reference)
+    missing = {"area", "span", "chord"} - set(ref)
+    if missing:
+        panels = build_panels(kite) if panels is None else panels
+        sl = surface_slices(kite.spec)[kite.spec.surfaces[0].name]
+        c, w = panels.chord[sl], panels.width[sl]
+        if "area" not in ref:
+            ref["area"] = jnp.sum(c * w)
+        if "chord" not in ref:
+            ref["chord"] = jnp.sum(c * c * w) / jnp.sum(c * w)
+        if "span" not in ref:
+            pts = jnp.concatenate([panels.A[sl], panels.B[sl]], axis=0)
+            axis = 2 if kite.spec.surfaces[0].vertical else 1
+            ref["span"] = jnp.max(pts[:, axis]) - jnp.min(pts[:, axis])
+    if "point" not in ref:
+        ref["point"] = jnp.zeros(3)
+    return ref

@@ -1,0 +1,104 @@
+"""Loads: section forces and moments, totals, and coefficients in AVL's conventions.
+
+Per panel i (as the reference VSM codes do):
+
+* inviscid force, Kutta–Joukowski with the velocity at the quarter-chord aerodynamic
+  centre (LLT-style induction there, which gives the induced drag):
+  ``F_i = ρ Γ_i U_ac,i × (B_i − A_i)``;
+* profile drag along the in-section relative wind at the aerodynamic centre,
+  ``D_i = ½ρ |U_cp⊥|² c_i w_i c_d(α_i)``, with α_i and |U_cp⊥| from the control point;
+* section pitching moment about ŷ_i, ``M_i = ½ρ |U_cp⊥|² c_i² w_i (c_m(α_i) + Δc_m,i)``,
+  Δc_m the thin-airfoil moment of the rotation's chordwise normalwash gradient
+  (:func:`rotation_cm`).
+
+Moments are taken about the reference point. Coefficients:
+
+* CL, CD along the stability/wind axes: drag along V̂∞, lift along
+  ê_L = (−sin α, 0, cos α); CY along the body y axis (AVL's CYtot);
+* Cl, Cm, Cn about the standard body axes (x forward, y right, z down): positive Cl
+  right wing down, Cm nose up, Cn nose right; ``Cl_s, Cn_s`` are the stability-axis
+  roll and yaw moments (AVL's Cl'tot, Cn'tot).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from awevsm._math import cross3, dot3
+
+__all__ = ["panel_forces", "coefficients", "rotation_cm"]
+
+
+def rotation_cm(panels, omega, u_cp):
+    """Section moment coefficient about c/4 from a body rotation ("virtual camber"), (N,).
+
+    A rotation ω (3,) [rad/s, geometry axes] moves the air relative to the section by
+    −ω × r, so along the chord (r = ac + s x̂, s from c/4) the upwash U·ẑ changes at the
+    rate −ẑ·(ω × x̂) and the local angle at g = −ẑ·(ω × x̂)/|U⊥| per metre. Thin-airfoil
+    theory for a flat plate with α(s) = α_c/4 + g s, i.e. the camber slope
+    dz/dx = −g (x − c/4) with x = (c/2)(1 − cos θ): A₀ = α_c/4 + gc/4, A₁ = gc/2, A₂ = 0, so
+
+        c_l = π (2A₀ + A₁) = 2π (α_c/4 + g c/2) = 2π α(3c/4),
+        c_m,c/4 = (π/4)(A₂ − A₁) = −(π/8) g c.
+
+    The lift is that of the three-quarter-chord point (Pistolesi), which the VSM's
+    control point already samples; the moment is not, and is returned here:
+    ``Δc_m = (π/8) c ẑ·(ω × x̂) / |U_cp⊥|``. For a horizontal section pitching at q,
+    g = q/V and Δc_m = −(π/4) q c/(2V): the 2-D pitch damping about the quarter chord.
+    It applies to any axis: fins under yaw rate and dihedral panels see it too. Linear
+    in ω, added to any polar's c_m (an inviscid increment). ``u_cp`` (N, 3) is the
+    relative velocity at the control points [m/s].
+    """
+    g = dot3(panels.z_hat, cross3(jnp.broadcast_to(omega, panels.x_hat.shape), panels.x_hat))
+    ux, uz = dot3(u_cp, panels.x_hat), dot3(u_cp, panels.z_hat)
+    return (jnp.pi / 8) * panels.chord * g / jnp.sqrt(ux * ux + uz * uz + 1e-30)
+
+
+def panel_forces(panels, gamma, u_ac, u_cp, cd, cm, rho):
+    """Force (N,3) [N] on each panel and section moment (N,3) [N m] about its ac."""
+    l_vec = panels.B - panels.A
+    f_inv = rho * gamma[:, None] * cross3(u_ac, l_vec)
+    ux = dot3(u_ac, panels.x_hat)
+    uz = dot3(u_ac, panels.z_hat)
+    u_perp = ux[:, None] * panels.x_hat + uz[:, None] * panels.z_hat
+    drag_dir = u_perp / jnp.sqrt(ux * ux + uz * uz + 1e-30)[:, None]
+    q_cp = 0.5 * rho * (dot3(u_cp, panels.x_hat) ** 2 + dot3(u_cp, panels.z_hat) ** 2)
+    area = panels.chord * panels.width
+    f_visc = (q_cp * area * cd)[:, None] * drag_dir
+    m_sec = (q_cp * area * panels.chord * cm)[:, None] * panels.y_hat
+    return f_inv + f_visc, m_sec
+
+
+#: The order of :func:`coefficients`' vector.
+COEFFICIENTS = ("CL", "CD", "CY", "Cl", "Cm", "Cn", "Cl_s", "Cn_s")
+
+
+def coefficients(force, moment, alpha, beta, q_inf, ref):
+    """Coefficients from the total force and moment (geometry axes, about ref point).
+
+    With e_D = (cos α cos β, −sin β, sin α cos β) and e_L = (−sin α, 0, cos α):
+    CD = F·e_D / qS, CL = F·e_L / qS, CY = F_y / qS, Cl = −M_x / qSb, Cm = M_y / qSc,
+    Cn = −M_z / qSb; in stability axes Cl_s = Cl cos α + Cn sin α and
+    Cn_s = Cn cos α − Cl sin α. Returns a dict of 0-d arrays, the entries of one
+    (8,) vector in ``COEFFICIENTS`` order: one (8, 6) × (6,) map of (F, M) is one XLA
+    kernel, where eight scalar expressions were eight.
+    """
+    S, b, c = ref["area"], ref["span"], ref["chord"]
+    ca, sa = jnp.cos(alpha), jnp.sin(alpha)
+    cb, sb = jnp.cos(beta), jnp.sin(beta)
+    z = jnp.zeros_like(ca)
+    one = jnp.ones_like(ca)
+    row = lambda *e: jnp.stack(e)  # noqa: E731
+    mb = -one / b  # Cl per M_x and Cn per M_z
+    a = jnp.stack([
+        row(-sa, z, ca, z, z, z),
+        row(ca * cb, -sb, sa * cb, z, z, z),
+        row(z, one, z, z, z, z),
+        row(z, z, z, mb, z, z),
+        row(z, z, z, z, one / c, z),
+        row(z, z, z, z, z, mb),
+        row(z, z, z, mb * ca, z, mb * sa),
+        row(z, z, z, -mb * sa, z, mb * ca),
+    ])  # fmt: skip
+    v = jnp.sum(a * jnp.concatenate([force, moment])[None, :], axis=1) / (q_inf * S)
+    return {k: v[i] for i, k in enumerate(COEFFICIENTS)}
