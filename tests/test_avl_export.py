@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import awevsm
+from awevsm.cli import avl as avl_cli
 from awevsm.io import avl_export
 
 pytest.importorskip("optvl")
@@ -283,8 +284,8 @@ def test_control_sections_are_added_at_control_ends():
 
 def cli(*argv):
     parser = argparse.ArgumentParser(prog="awevsm")
-    avl_export.add_parser(parser.add_subparsers(dest="command"))
-    return avl_export.run(parser.parse_args(list(argv)))
+    avl_cli.add_parser(parser.add_subparsers(dest="command"))
+    return avl_cli.run(parser.parse_args(list(argv)))
 
 
 def test_cli_writes_and_never_overwrites_without_force(tmp_path, capsys):
@@ -318,7 +319,7 @@ def test_main_cli_when_wired(tmp_path, capsys):
     from awevsm.cli import app as main_cli
 
     try:
-        main_cli._build_parser().parse_args(["export-avl", "rectangular-ar10", "x.avl"])
+        main_cli.build_parser().parse_args(["export-avl", "rectangular-ar10", "x.avl"])
     except Exception:
         pytest.skip("export-avl is not wired into awevsm.cli.app yet")
     path = tmp_path / "m.avl"

@@ -17,6 +17,7 @@ import pytest
 
 import awevsm
 from awevsm.cli import app as cli
+from awevsm.cli import common
 
 KITE = "rectangular-ar10"
 
@@ -79,7 +80,7 @@ def test_solve_json(capsys):
     assert doc["kite"] == KITE and doc["model"] == "VSM"
     assert len(doc["points"]) == 1
     p = doc["points"][0]
-    assert list(p) == list(cli.POINT_KEYS)
+    assert list(p) == list(common.POINT_KEYS)
     assert p["alpha_deg"] == 5.0 and p["beta_deg"] == 0.0 and p["airspeed"] == 20.0
     assert p["converged"] is True and p["residual"] <= 1e-12 and isinstance(p["iterations"], int)
     assert p["CL"] > 0
@@ -121,7 +122,7 @@ def test_sweep_csv(capsys):
     assert code == 0, err
     rows = list(csv.DictReader(io.StringIO(out)))
     assert len(rows) == 3
-    assert list(rows[0]) == list(cli.POINT_KEYS)
+    assert list(rows[0]) == list(common.POINT_KEYS)
     assert [float(r["alpha_deg"]) for r in rows] == [0.0, 2.0, 4.0]
     cl = [float(r["CL"]) for r in rows]
     assert cl[0] == pytest.approx(0.0, abs=1e-12) and 0 < cl[1] < cl[2]
@@ -141,7 +142,7 @@ def test_sweep_json_matches_solve(capsys):
 
 def test_sweep_chunks_and_progress(capsys, monkeypatch):
     # Chunks of 3 (the compiled shape of the tests above); 5 points → 2 chunks, last padded.
-    monkeypatch.setattr(cli, "CHUNK", 3)
+    monkeypatch.setattr(common, "CHUNK", 3)
     code, out, err = run(capsys, "sweep", KITE, "--alpha", "-4:4:2", "--json", "--progress")
     assert code == 0
     pts = json.loads(out)["points"]

@@ -431,7 +431,7 @@ def test_two_processes_with_jax_distributed(batch):
 
 def test_cli_sweep_progress_devices_and_warm_start(capsys, monkeypatch):
     # Chunks of 3 (a shape the CLI tests compile anyway); 7 points → 3 chunks.
-    monkeypatch.setattr(cli, "CHUNK", 3)
+    monkeypatch.setattr("awevsm.cli.common.CHUNK", 3)
     code = cli.main(
         ["sweep", "rectangular-ar10", "--alpha", "0:6:1", "--json", "--progress", "--devices", "1"]
     )

@@ -80,7 +80,7 @@ class Table:
     def write(self, path) -> Path:
         """Write to ``path``; the suffix picks the format (``.csv``, ``.yaml``, ``.yml``)."""
         path = Path(path)
-        fmt = _format_of(path)
+        fmt = table_format(path)
         text = self.to_csv() if fmt == "csv" else self.to_yaml()
         return write_atomic(path, text, "table file")
 
@@ -256,7 +256,7 @@ def build_table(
 def read_table(path) -> Table:
     """Read a table written by :meth:`Table.write` (the suffix picks the format)."""
     path = Path(path)
-    fmt = _format_of(path)
+    fmt = table_format(path)
     try:
         text = path.read_text()
     except OSError as exc:
@@ -264,7 +264,9 @@ def read_table(path) -> Table:
     return _read_csv(text, str(path)) if fmt == "csv" else _read_yaml(text, str(path))
 
 
-def _format_of(path: Path) -> str:
+def table_format(path: Path) -> str:
+    """The table format a file's suffix names: ``"csv"`` or ``"yaml"`` (``.yaml``, ``.yml``);
+    any other suffix is an :class:`~awevsm.InputError`."""
     suf = path.suffix.lower()
     if suf == ".csv":
         return "csv"

@@ -45,10 +45,8 @@ the gains are chosen so that a positive AVL variable is a positive awevsm input
 
 from __future__ import annotations
 
-import argparse
 import math
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +55,7 @@ from awevsm.errors import InputError
 from awevsm.io.outputs import write_atomic
 from awevsm.vsm.geometry import Kite, SurfaceSpec, _explicit_sections, _parametric_sections, reference_values
 
-__all__ = ["avl_text", "write_avl", "add_parser", "run"]
+__all__ = ["avl_text", "write_avl"]
 
 _NACA4 = re.compile(r"^naca\s*-?\s*(\d{4})$", re.IGNORECASE)
 _TOL = 1e-9
@@ -209,44 +207,3 @@ def write_avl(kite: Kite, path, force: bool = False, **kw) -> Path:
         raise InputError("FILE", str(path), "a file path, not a folder")
     text = avl_text(kite, **kw)
     return write_atomic(path, text, "FILE")
-
-
-# ------------------------------------------------------------------------------- CLI
-
-
-def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``export-avl`` subcommand to an argparse ``add_subparsers`` object."""
-    p = sub.add_parser(
-        "export-avl",
-        help="write the kite as an AVL input file",
-        description="Write KITE as an AVL (Drela & Youngren) input file: one SURFACE per surface, a "
-        "SECTION at every panel edge (one AVL strip per awevsm panel), NACA camber lines for "
-        "NACA 4-digit airfoils, CONTROL lines for [[controls]]. Never overwrites FILE unless --force.",
-    )
-    p.add_argument("kite", metavar="KITE", help="built-in kite name or path to a .toml kite file")
-    p.add_argument("file", metavar="FILE.avl", help="output file")
-    p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
-    p.add_argument("--nchord", type=int, default=8, metavar="N", help="chordwise vortices (default 8)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a kite parameter in file units, e.g. wing.dihedral_deg=5 (repeatable)",
-    )
-    return p
-
-
-def run(args) -> int:
-    """Run ``export-avl``: 0 written, 2 bad input (existing FILE without --force, bad KITE)."""
-    from awevsm.io.kitefile import apply_overrides, load_kite
-
-    try:
-        kite = apply_overrides(load_kite(args.kite), list(getattr(args, "overrides", []) or []))
-        path = write_avl(kite, args.file, force=args.force, nchord=args.nchord)
-    except InputError as exc:
-        print(f"awevsm: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    print(f"wrote {path} ({kite.name}: {len(kite.spec.surfaces)} surfaces)")
-    return 0

@@ -56,11 +56,9 @@ that cannot be read is an :class:`~awevsm.errors.InputError` naming its line num
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import re
-import sys
 import warnings
 from pathlib import Path
 
@@ -70,7 +68,6 @@ from awevsm.errors import InputError
 
 __all__ = [
     "AvlFile", "read_avl", "kite_data", "load_avl", "kite_toml", "import_avl", "thin_airfoil_coefficients",
-    "add_parser", "run",
 ]  # fmt: skip
 
 _NUM = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eEdD][+-]?\d+)?$")
@@ -752,40 +749,3 @@ def import_avl(path, out=None, force: bool = False) -> tuple[Path, list[Path]]:
     except OSError as exc:
         raise InputError("--out", str(out), f"a writable path ({exc.strerror})") from None
     return out, [out.parent / rel for rel in polars]
-
-
-# ----------------------------------------------------------------------------- CLI
-
-
-def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``import-avl`` subcommand to an argparse ``add_subparsers`` object."""
-    p = sub.add_parser(
-        "import-avl",
-        help="write a kite file from an AVL input file",
-        description="Read FILE.avl (AVL's geometry format) and write an editable kite TOML file "
-        "(and thin-airfoil polars of its cambered sections, in <stem>_polars/). What awevsm cannot "
-        "model (BODY, NOWAKE, CDCL, …) is skipped with a warning naming the line. Never overwrites "
-        "unless --force.",
-    )
-    p.add_argument("file", metavar="FILE.avl", help="AVL input file")
-    p.add_argument("--out", metavar="KITE.toml", default=None, help="output kite file (default FILE.toml)")
-    p.add_argument("--force", action="store_true", help="overwrite existing output files")
-    return p
-
-
-def run(args) -> int:
-    """Run ``import-avl``: 0 written, 2 bad input. Warnings go to stderr."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        try:
-            out, polars = import_avl(args.file, args.out, force=args.force)
-        except InputError as exc:
-            for w in caught:
-                print(f"awevsm: warning: {w.message}", file=sys.stderr)
-            print(f"awevsm: error: {' '.join(str(exc).split())}", file=sys.stderr)
-            return 2
-    for w in caught:
-        print(f"awevsm: warning: {w.message}", file=sys.stderr)
-    extra = f" and {len(polars)} polar file(s) in {polars[0].parent}" if polars else ""
-    print(f"wrote {out}{extra}")
-    return 0

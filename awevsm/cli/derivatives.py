@@ -1,8 +1,8 @@
-"""CLI subcommands ``derivatives``, ``downwash`` and ``moments`` (wired in awevsm.cli.app)."""
+"""``awevsm derivatives``, ``downwash`` and ``moments``: the stability and control
+derivatives, the downwash behind the kite, and the moments with and without a surface."""
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 
@@ -10,15 +10,17 @@ import jax
 import numpy as np
 
 import awevsm
-from awevsm.analyses import downwash as _dw
-from awevsm.analyses.derivatives import stability_derivatives
-from awevsm.io.outputs import save_figure
+from awevsm.cli import common
+
+__all__ = ["add_parser", "run"]
 
 
-def add_parsers(sub, common) -> None:
+def add_parser(subparsers) -> None:
+    """Add the ``derivatives``, ``downwash`` and ``moments`` subcommands to ``subparsers``."""
+    sub = subparsers
     p = sub.add_parser(
         "derivatives",
-        parents=[common],
+        parents=[common.kite_options()],
         help="stability and control derivatives (AVL names, per rad)",
         description="Stability-axis and body-axis derivatives of CL, CD, CY, Cl, Cm, Cn with respect to "
         "α, β, p̂, q̂, r̂ and each control, by forward-mode AD through the implicit solve; "
@@ -32,7 +34,7 @@ def add_parsers(sub, common) -> None:
 
     d = sub.add_parser(
         "downwash",
-        parents=[common],
+        parents=[common.kite_options()],
         help="downwash angle behind the kite along x",
         description="Downwash angle ε = atan2(−u·ê_L, V + u·V̂) of the kite's vortex system (or of --surfaces) "
         "at points (x, 0, z), and dε/dα by AD, beside the rolled-up horseshoe closed form.",
@@ -50,7 +52,7 @@ def add_parsers(sub, common) -> None:
 
     m = sub.add_parser(
         "moments",
-        parents=[common],
+        parents=[common.kite_options()],
         help="moment coefficients with and without a surface (thesis §3.4)",
         description="CL, Cl, Cm, Cn against α for the kite and for the kite without --without (default ht), "
         "same reference values.",
@@ -72,22 +74,26 @@ def _x_range(text: str):
     return np.linspace(x1, x2, n)
 
 
-def run(args, setup, parse_list, dump_json, check_plot_path) -> int:
-    kite, options, beta_deg, rates = setup(args)
+def run(args) -> int:
+    """Run ``derivatives``, ``downwash`` or ``moments`` (``args.command``): 0 converged,
+    3 not converged (the result is still printed)."""
+    kite, options, beta_deg, rates = common.setup(args)
     if args.command == "moments":
-        return _moments(args, kite, options, beta_deg, rates, parse_list, dump_json, check_plot_path)
-    alpha = parse_list(args.alpha, "--alpha")
+        return _moments(args, kite, options, beta_deg, rates)
+    alpha = common.parse_list(args.alpha, "--alpha")
     if len(alpha) != 1:
         raise awevsm.InputError("--alpha", args.alpha, "a single value [deg]")
     state = awevsm.State.create(
         math.radians(alpha[0]), math.radians(beta_deg), args.airspeed, args.rho, rates
     )
     if args.command == "derivatives":
-        return _derivatives(args, kite, state, options, dump_json)
-    return _downwash(args, kite, state, options, dump_json, check_plot_path)
+        return _derivatives(args, kite, state, options)
+    return _downwash(args, kite, state, options)
 
 
-def _derivatives(args, kite, state, options, dump_json) -> int:
+def _derivatives(args, kite, state, options) -> int:
+    from awevsm.analyses.derivatives import stability_derivatives
+
     d = jax.device_get(stability_derivatives(kite, state, options))
     values = d.as_dict(args.axes)
     conv = bool(d.converged)
@@ -103,7 +109,7 @@ def _derivatives(args, kite, state, options, dump_json) -> int:
             "static_margin": float(d.static_margin),
             "converged": conv,
         }
-        print(dump_json(doc))
+        print(common.dump_json(doc))
     else:
         rows = (
             ("CL", "CD", "CY", "Cl", "Cm", "Cn")
@@ -127,9 +133,11 @@ def _derivatives(args, kite, state, options, dump_json) -> int:
     return 0
 
 
-def _downwash(args, kite, state, options, dump_json, check_plot_path) -> int:
+def _downwash(args, kite, state, options) -> int:
+    from awevsm.analyses import downwash as dw
+
     xs = _x_range(args.x)
-    plot = check_plot_path(args.plot) if args.plot else None
+    plot = common.check_plot_path(args.plot) if args.plot else None
     surfaces = tuple(s.strip() for s in args.surfaces.split(",")) if args.surfaces else None
     pts = np.stack([xs, np.zeros_like(xs), np.full_like(xs, args.z)], 1)
 
@@ -142,7 +150,7 @@ def _downwash(args, kite, state, options, dump_json, check_plot_path) -> int:
             rates=state.rates,
             controls=state.controls,
         )
-        return _dw.downwash_angle(kite, st, pts, surfaces, options)
+        return dw.downwash_angle(kite, st, pts, surfaces, options)
 
     eps = np.asarray(eps_of(state.alpha))
     deps = np.asarray(jax.jacfwd(eps_of)(state.alpha))
@@ -150,7 +158,7 @@ def _downwash(args, kite, state, options, dump_json, check_plot_path) -> int:
     ref = awevsm.reference_values(kite)
     b, S = float(ref["span"]), float(ref["area"])
     x_qc = float(np.mean(np.asarray(awevsm.build_panels(kite).ac[:, 0])))
-    rolled = _dw.rolled_up_downwash(xs - x_qc, np.full_like(xs, args.z), float(res.CL), b * b / S, b)
+    rolled = dw.rolled_up_downwash(xs - x_qc, np.full_like(xs, args.z), float(res.CL), b * b / S, b)
     if args.json:
         doc = {
             "kite": kite.name,
@@ -167,7 +175,7 @@ def _downwash(args, kite, state, options, dump_json, check_plot_path) -> int:
                 for x, e, g, r in zip(xs, eps, deps, rolled, strict=True)
             ],
         }
-        print(dump_json(doc))
+        print(common.dump_json(doc))
     else:
         print(
             f"{kite.name}: downwash at z = {args.z:g} m, α = {math.degrees(float(state.alpha)):g}°, CL = {float(res.CL):.4f}"
@@ -177,6 +185,7 @@ def _downwash(args, kite, state, options, dump_json, check_plot_path) -> int:
             print(f"{x:10.3f}{math.degrees(e):12.4f}{g:10.4f}{math.degrees(r):14.4f}")
     sys.stdout.flush()
     if plot is not None:
+        from awevsm.io.outputs import save_figure
         from awevsm.plots import downwash_figure
 
         fig = downwash_figure(
@@ -189,9 +198,9 @@ def _downwash(args, kite, state, options, dump_json, check_plot_path) -> int:
     return 0 if bool(res.converged) else 3
 
 
-def _moments(args, kite, options, beta_deg, rates, parse_list, dump_json, check_plot_path) -> int:
-    alphas = parse_list(args.alpha, "--alpha")
-    plot = check_plot_path(args.plot) if args.plot else None
+def _moments(args, kite, options, beta_deg, rates) -> int:
+    alphas = common.parse_list(args.alpha, "--alpha")
+    plot = common.check_plot_path(args.plot) if args.plot else None
     other = kite.without(args.without)
     rows = []
     conv = True
@@ -202,7 +211,7 @@ def _moments(args, kite, options, beta_deg, rates, parse_list, dump_json, check_
         rows.append({"alpha_deg": a, **{f"{c}_with": float(getattr(r1, c)) for c in ("CL", "Cl", "Cm", "Cn")},
                      **{f"{c}_without": float(getattr(r0, c)) for c in ("CL", "Cl", "Cm", "Cn")}})  # fmt: skip
     if args.json:
-        print(dump_json({"kite": kite.name, "without": args.without, "points": rows}))
+        print(common.dump_json({"kite": kite.name, "without": args.without, "points": rows}))
     else:
         print(
             f"{kite.name}: with and without {args.without!r} (reference point {np.asarray(awevsm.reference_values(kite)['point']).tolist()})"
@@ -218,11 +227,9 @@ def _moments(args, kite, options, beta_deg, rates, parse_list, dump_json, check_
             )
     sys.stdout.flush()
     if plot is not None:
+        from awevsm.io.outputs import save_figure
         from awevsm.plots import moments_figure
 
         fig = moments_figure(rows, args.without, title=kite.name)
         save_figure(fig, plot, "--plot")
     return 0 if conv else 3
-
-
-__all__ = ["add_parsers", "run", "argparse"]
