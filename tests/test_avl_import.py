@@ -22,7 +22,7 @@ import pytest
 import awevsm
 from awevsm.cli import app as cli
 from awevsm.errors import InputError
-from awevsm.io import avl_export, avl_import
+from awevsm.io import avl_export, avl_file, avl_import
 
 HEADER = """\
 Test wing   ! title
@@ -102,10 +102,10 @@ def test_naca_section_is_the_thin_airfoil_of_its_camber_line(tmp_path):
     kite, _ = load(write(tmp_path, WING))
     (name,) = [n for n in kite.polars.names if n != "thin"]
     assert name == "naca2412_thin.csv"
-    a_l0, cm = avl_import.thin_airfoil_coefficients(avl_import._naca4_camber(0.02, 0.4))
+    a_l0, cm = avl_import.thin_airfoil_coefficients(avl_file.naca4_camber(0.02, 0.4))
     assert math.degrees(a_l0) == pytest.approx(-2.077, abs=5e-4)  # Anderson, Example 4.6
     assert cm == pytest.approx(-0.053, abs=5e-4)
-    text = avl_import._polar_csv(name, "NACA 2412", a_l0, cm, 1.0)
+    text = avl_import.polar_csv(name, "NACA 2412", a_l0, cm, 1.0)
     table = awevsm.vsm.polars.read_polar_csv(text, name=name)
     a = np.asarray(table.alpha)
     np.testing.assert_allclose(np.asarray(table.cl), 2 * np.pi * (a - a_l0), atol=1e-9)
@@ -123,7 +123,7 @@ def test_afile_camber_from_coordinates_and_missing_file(tmp_path):
     xy = np.r_[np.c_[x, yc + yt][::-1], np.c_[x, yc - yt][1:]]
     (tmp_path / "n2412.dat").write_text("NACA 2412\n" + "\n".join(f"{a:.7f} {c:.7f}" for a, c in xy))
     lines = (tmp_path / "n2412.dat").read_text().splitlines()
-    camber = avl_import._camber_from_coordinates(avl_import._read_coordinates(lines))
+    camber = avl_file.camber_from_coordinates(avl_file.read_coordinates(lines))
     a_l0, cm = avl_import.thin_airfoil_coefficients(camber)
     assert math.degrees(a_l0) == pytest.approx(-2.077, abs=5e-3)
     assert cm == pytest.approx(-0.0531, abs=2e-4)
