@@ -106,7 +106,7 @@ def test_naca_section_is_the_thin_airfoil_of_its_camber_line(tmp_path):
     assert math.degrees(a_l0) == pytest.approx(-2.077, abs=5e-4)  # Anderson, Example 4.6
     assert cm == pytest.approx(-0.053, abs=5e-4)
     text = avl_import.polar_csv(name, "NACA 2412", a_l0, cm, 1.0)
-    table = awevsm.vsm.polars.read_polar_csv(text, name=name)
+    table = awevsm.io.polar_files.read_polar_csv(text, name=name)
     a = np.asarray(table.alpha)
     np.testing.assert_allclose(np.asarray(table.cl), 2 * np.pi * (a - a_l0), atol=1e-9)
     np.testing.assert_allclose(np.asarray(table.cm), cm, atol=1e-9)

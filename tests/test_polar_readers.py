@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import awevsm
+from awevsm.io import polar_files
 from awevsm.vsm import polars
 from awevsm.vsm.geometry import airfoil_blend
 
@@ -17,7 +18,7 @@ XFOIL_SAMPLE = ROOT / "polars" / "xfoil_sample.txt"
 
 @pytest.fixture(scope="module")
 def naca2412():
-    t = polars.load_airfoil("naca2412")
+    t = polar_files.load_airfoil("naca2412")
     return t, polars.PolarSet.build([t])
 
 
@@ -26,7 +27,7 @@ def naca2412():
 
 @pytest.mark.parametrize("name", ["naca0012", "naca2412", "naca4415"])
 def test_shipped_polars_load_with_delta_rows(name):
-    t = polars.load_airfoil(name)
+    t = polar_files.load_airfoil(name)
     assert t.delta == 0.0 and t.has_delta
     np.testing.assert_allclose(np.rad2deg(t.deltas), np.arange(-20.0, 20.1, 5.0), atol=1e-12)
     for r in t.rows():
@@ -37,25 +38,25 @@ def test_shipped_polars_load_with_delta_rows(name):
     # Trailing edge down adds lift: c_l(α = 0) increases with δ.
     cl0 = [float(np.interp(0.0, r.alpha, r.cl)) for r in t.rows()]
     assert np.all(np.diff(cl0) > 0)
-    assert name in polars.available_airfoils()
+    assert name in polar_files.available_airfoils()
 
 
 def test_csv_reader_selects_rows_and_checks_columns():
     text = "# c\nalpha_deg,delta_deg,cl,cd,cm\n0,0,0.1,0.01,0\n1,0,0.2,0.01,0\n0,5,0.4,0.02,-0.1\n1,5,0.5,0.02,-0.1\n"
-    t = polars.read_polar_csv(text, name="x")
+    t = polar_files.read_polar_csv(text, name="x")
     assert t.delta == 0.0 and len(t.flapped) == 1
     np.testing.assert_allclose(t.cl, [0.1, 0.2])
-    t5 = polars.read_polar_csv(text, name="x", delta_deg=5.0)
+    t5 = polar_files.read_polar_csv(text, name="x", delta_deg=5.0)
     assert t5.delta == pytest.approx(np.deg2rad(5.0))
     np.testing.assert_allclose(t5.cl, [0.4, 0.5])
     with pytest.raises(awevsm.InputError, match="delta_deg"):
-        polars.read_polar_csv(text, name="x", delta_deg=3.0)
+        polar_files.read_polar_csv(text, name="x", delta_deg=3.0)
     with pytest.raises(awevsm.InputError, match="δ = 0"):
-        polars.read_polar_csv(text.replace(",0,0.", ",2,0."), name="x")
+        polar_files.read_polar_csv(text.replace(",0,0.", ",2,0."), name="x")
     with pytest.raises(awevsm.InputError, match="repeated"):
-        polars.read_polar_csv("alpha_deg,cl,cd,cm\n0,0,0,0\n0,0.1,0,0\n", name="x")
+        polar_files.read_polar_csv("alpha_deg,cl,cd,cm\n0,0,0,0\n0,0.1,0,0\n", name="x")
     with pytest.raises(awevsm.InputError, match="columns"):
-        polars.read_polar_csv("alpha,CL\n0,0\n1,0.1\n")
+        polar_files.read_polar_csv("alpha,CL\n0,0\n1,0.1\n")
 
 
 # ------------------------------------------------------------------ interpolation
@@ -136,7 +137,7 @@ def test_delta_extrapolation_is_linear_and_not_clamped(naca2412):
 
 
 def test_thin_airfoil_and_tables_without_delta_ignore_delta():
-    plain = polars.read_polar_csv("alpha_deg,cl,cd,cm\n-5,-0.5,0.01,0\n0,0,0.01,0\n5,0.5,0.01,0\n", name="p")
+    plain = polar_files.read_polar_csv("alpha_deg,cl,cd,cm\n-5,-0.5,0.01,0\n0,0,0.01,0\n5,0.5,0.01,0\n", name="p")
     ps = polars.PolarSet.build(["thin", plain])
     a = jnp.array([0.05, 0.05])
     base = polars.evaluate(ps, np.array([0, 1]), a)
@@ -147,7 +148,7 @@ def test_thin_airfoil_and_tables_without_delta_ignore_delta():
 
 
 def test_blended_evaluation_is_linear_in_weight():
-    ps = polars.PolarSet.build([polars.load_airfoil("naca2412"), polars.load_airfoil("naca0012")])
+    ps = polars.PolarSet.build([polar_files.load_airfoil("naca2412"), polar_files.load_airfoil("naca0012")])
     a = jnp.deg2rad(jnp.array([3.0, 3.0, 3.0, 16.0]))
     w = np.array([0.0, 0.3, 1.0, 0.6])
     idx = np.array([[0, 1]] * 4)
@@ -162,7 +163,7 @@ def test_blended_evaluation_is_linear_in_weight():
 
 
 def test_xfoil_reader_on_sample():
-    t = polars.read_xfoil_polar(XFOIL_SAMPLE)
+    t = polar_files.read_xfoil_polar(XFOIL_SAMPLE)
     assert t.name == "xfoil_sample"
     assert t.alpha.size == 31
     assert np.rad2deg(t.alpha[0]) == pytest.approx(-5.0) and np.rad2deg(t.alpha[-1]) == pytest.approx(10.0)
@@ -198,7 +199,7 @@ XFLR5 = """xflr5 v6.47
 
 
 def test_xflr5_export_sorted_last_duplicate_wins():
-    t = polars.read_xfoil_polar(XFLR5, name="n4412", delta_deg=5.0)
+    t = polar_files.read_xfoil_polar(XFLR5, name="n4412", delta_deg=5.0)
     np.testing.assert_allclose(np.rad2deg(t.alpha), [0.0, 1.0, 2.0])
     np.testing.assert_allclose(t.cl, [0.5, 0.61, 0.7])
     np.testing.assert_allclose(t.cm, [-0.105, -0.102, -0.1])
@@ -208,16 +209,16 @@ def test_xflr5_export_sorted_last_duplicate_wins():
 
 def test_xfoil_reader_errors():
     with pytest.raises(awevsm.InputError, match="header"):
-        polars.read_xfoil_polar("just\ntext\n", name="bad")
+        polar_files.read_xfoil_polar("just\ntext\n", name="bad")
     with pytest.raises(awevsm.InputError, match="columns"):
-        polars.read_xfoil_polar("alpha CL CD\n0 0 0\n1 0.1 0\n", name="bad")
+        polar_files.read_xfoil_polar("alpha CL CD\n0 0 0\n1 0.1 0\n", name="bad")
     with pytest.raises(awevsm.InputError, match="rows"):
-        polars.read_xfoil_polar("alpha CL CD CM\n----\n0 0 0 0\n", name="bad")
+        polar_files.read_xfoil_polar("alpha CL CD CM\n----\n0 0 0 0\n", name="bad")
 
 
 def test_flap_table_from_single_delta_polars():
-    base = polars.read_xfoil_polar(XFLR5, name="n4412")
-    up = polars.read_xfoil_polar(XFLR5.replace("0.7000", "0.9000"), name="n4412", delta_deg=5.0)
+    base = polar_files.read_xfoil_polar(XFLR5, name="n4412")
+    up = polar_files.read_xfoil_polar(XFLR5.replace("0.7000", "0.9000"), name="n4412", delta_deg=5.0)
     t = polars.flap_table([up, base])
     assert t.delta == 0.0 and t.has_delta
     np.testing.assert_allclose(np.rad2deg(t.deltas), [0.0, 5.0])
@@ -259,7 +260,7 @@ def test_kite_file_reads_xfoil_and_csv_paths(tmp_path):
 
 
 def test_parse_kite_accepts_python_airfoils():
-    t = polars.read_xfoil_polar(XFOIL_SAMPLE)
+    t = polar_files.read_xfoil_polar(XFOIL_SAMPLE)
     k = awevsm.parse_kite({"surfaces": [_wing("myfoil")]}, airfoils={"myfoil": t})
     assert k.polars.names == ("myfoil",)
 

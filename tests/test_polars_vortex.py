@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 
 import awevsm
+from awevsm.io import polar_files
 from awevsm.vsm import polars, vortex
 
 
 @pytest.fixture(scope="module")
 def naca2412():
-    t = polars.load_airfoil("naca2412")
+    t = polar_files.load_airfoil("naca2412")
     return t, polars.PolarSet.build([t])
 
 
@@ -53,7 +54,7 @@ def test_extrapolation_reaches_flat_plate(naca2412):
 
 def test_xfoil_style_data_needs_its_reader():
     with pytest.raises(awevsm.InputError, match="columns"):
-        polars.read_polar_csv("alpha,CL\n0,0\n1,0.1\n")
+        polar_files.read_polar_csv("alpha,CL\n0,0\n1,0.1\n")
 
 
 def test_thin_airfoil_is_linear():

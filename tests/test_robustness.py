@@ -17,8 +17,8 @@ from awevsm.analyses.lut import Table
 from awevsm.cli import app as cli
 from awevsm.io.avl_export import write_avl
 from awevsm.io.outputs import write_atomic
+from awevsm.io.polar_files import read_polar_csv, read_xfoil_polar
 from awevsm.memory import estimate_bytes
-from awevsm.vsm.polars import read_polar_csv, read_xfoil_polar
 
 KITE = "rectangular-ar10"
 ALPHA = math.radians(5.0)

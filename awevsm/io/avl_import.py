@@ -319,7 +319,7 @@ def _strip_private(data: dict) -> dict:
 def load_avl(path):
     """The :class:`~awevsm.vsm.geometry.Kite` of an AVL file (warnings for what is skipped)."""
     from awevsm.io.kitefile import parse_kite
-    from awevsm.vsm.polars import read_polar_csv
+    from awevsm.io.polar_files import read_polar_csv
 
     avl = read_avl(path)
     data, polars, _ = kite_data(avl)
@@ -407,7 +407,7 @@ def import_avl(path, out=None, force: bool = False) -> tuple[Path, list[Path]]:
     import tomllib
 
     from awevsm.io.kitefile import parse_kite
-    from awevsm.vsm.polars import read_polar_csv
+    from awevsm.io.polar_files import read_polar_csv
 
     tables = {Path(rel).as_posix(): read_polar_csv(t, name=Path(rel).as_posix()) for rel, t in polars.items()}
     parse_kite(tomllib.loads(text), source=str(out), base=out.parent, airfoils=tables)

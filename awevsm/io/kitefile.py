@@ -19,6 +19,7 @@ import numpy as np
 
 from awevsm.checks import RANGES, check_geometry, check_param, check_sections, param_group
 from awevsm.errors import InputError
+from awevsm.io.polar_files import load_airfoil
 from awevsm.vsm.geometry import (
     CONTROL_KINDS,
     CONTROL_MODELS,
@@ -31,7 +32,7 @@ from awevsm.vsm.geometry import (
     surface_ends,
 )
 from awevsm.vsm.parasitic import ParasiticSpec
-from awevsm.vsm.polars import THIN, AirfoilTable, PolarSet, load_airfoil
+from awevsm.vsm.polars import THIN, AirfoilTable, PolarSet
 
 
 def _device(x) -> jax.Array:
