@@ -71,6 +71,7 @@ _TOL = 1e-9
 
 # ---------------------------------------------------------------- thin-airfoil polar
 
+
 def thin_airfoil_coefficients(camber) -> tuple[float, float]:
     """(α_L0 [rad], c_m,c/4) of thin-airfoil theory for a camber line (x, z), x ∈ [0, 1]."""
     if camber is None:

@@ -3,43 +3,43 @@
 The format is documented in ``docs/kite-format.md``. Units are SI; angles are in
 degrees in files (``*_deg`` keys) and radians in the Python API. Unknown keys, wrong
 types and values out of range raise :class:`~awevsm.errors.InputError` naming the field.
-The file is only read, never written.
+The file is only read, never written. The field readers are :mod:`awevsm.io.kite_fields`,
+the tables other than the surfaces :mod:`awevsm.io.kite_tables`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from importlib import resources
 from pathlib import Path
 
-import jax
 import numpy as np
 
-from awevsm.checks import RANGES, check_geometry, check_param, check_sections, param_group
+from awevsm.checks import check_geometry, check_param, check_sections, param_group
 from awevsm.errors import InputError
+from awevsm.io.kite_fields import (
+    RESERVED_NAMES,
+    check_keys,
+    device_array,
+    read_bool,
+    read_choice,
+    read_number,
+    read_panels,
+    read_param,
+    read_string,
+)
+from awevsm.io.kite_tables import parse_controls, parse_mass_tether, parse_parasitic, parse_trim
 from awevsm.io.polar_files import load_airfoil
 from awevsm.vsm.geometry import (
-    CONTROL_KINDS,
-    CONTROL_MODELS,
     PLANFORMS,
-    ControlSpec,
     Kite,
     KiteSpec,
     SurfaceSpec,
     polar_control_problems,
     surface_ends,
 )
-from awevsm.vsm.parasitic import ParasiticSpec
 from awevsm.vsm.polars import THIN, AirfoilTable, PolarSet
-
-
-def _device(x) -> jax.Array:
-    """A float64 jax array of a host value: ``jax.device_put`` of a NumPy array, which
-    compiles nothing (``jnp.asarray`` compiles a conversion program on first use)."""
-    return jax.device_put(np.asarray(x, dtype=float))
-
 
 __all__ = ["load_kite", "parse_kite", "builtin_kites", "apply_overrides"]
 
@@ -47,11 +47,6 @@ _TOP_KEYS = {
     "name", "description", "notes", "reference", "surfaces", "controls", "mass", "tether", "parasitic",
     "trim",
 }  # fmt: skip
-_TRIM_KEYS = {"pitch_deg"}
-_PARASITIC_KEYS = {"name", "cda", "cd", "area", "point", "alpha_deg", "factor"}
-_MASS_KEYS = {"mass", "cg", "inertia", "inertia_products"}
-_TETHER_KEYS = {"attachment", "length", "EA", "diameter", "mass_per_length", "cd"}
-_CONTROL_KEYS = {"name", "surface", "kind", "span", "chord_fraction", "model"}
 _REF_KEYS = {"area", "span", "chord", "point"}
 _COMMON = {"name", "panels", "spacing", "mirror", "airfoil", "vertical", "component", "cd0"}
 _PARAM_KEYS = _COMMON | {
@@ -68,107 +63,13 @@ def builtin_kites() -> list[str]:
     return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
 
 
-def _check_keys(table: dict, allowed: set, where: str, src: str):
-    for k in table:
-        if k not in allowed:
-            raise InputError(f"{where}{k}", table[k], f"a known key: {sorted(allowed)}", src)
-
-
-def _number(table, key, where, src, default=None, lo=None, hi=None, lo_open=False, hi_open=False):
-    if key not in table:
-        if default is None:
-            raise InputError(f"{where}{key}", None, "a value (required)", src)
-        return float(default)
-    v = table[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise InputError(f"{where}{key}", v, "a number", src)
-    try:
-        v = float(v)
-    except OverflowError:  # a TOML integer beyond float range
-        raise InputError(
-            f"{where}{key}", f"an integer of {len(str(v))} digits", "a finite number", src
-        ) from None
-    rng = f"{'(' if lo_open else '['}{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}{')' if hi_open else ']'}"
-    if not math.isfinite(v):
-        raise InputError(f"{where}{key}", v, f"a finite number in {rng}", src)
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise InputError(f"{where}{key}", v, f"a number in {rng}", src)
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        raise InputError(f"{where}{key}", v, f"a number in {rng}", src)
-    return v
-
-
-def _vector(table, key, where, src, default=None):
-    if key not in table:
-        if default is None:
-            raise InputError(f"{where}{key}", None, "three numbers [x, y, z] (required)", src)
-        return np.asarray(default, float)
-    v = table[key]
-    if (
-        not isinstance(v, list)
-        or len(v) != 3
-        or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
-        or not all(_finite(x) for x in v)
-    ):
-        raise InputError(f"{where}{key}", v, "three finite numbers [x, y, z] in m", src)
-    return np.asarray(v, float)
-
-
-def _finite(x) -> bool:
-    try:
-        return math.isfinite(float(x))
-    except OverflowError:
-        return False
-
-
-def _param(table, key, where, src, group, name=None, default=None, vector=False):
-    """A number (``vector``: three) read from ``table[key]``, range-checked against
-    :data:`awevsm.checks.RANGES` (``*_deg`` keys in degrees), in SI units / degrees."""
-    v = (_vector if vector else _number)(table, key, where, src, default)
-    return check_param(f"{where}{key}", group, name or key, v, degrees=key.endswith("_deg"), source=src)
-
-
-#: Names that would clash with the override keys (``reference.area``, ``mass.cg``).
-RESERVED_NAMES = ("reference", "mass", "tether")
-
-
-def _choice(table, key, where, src, choices, default):
-    v = table.get(key, default)
-    if v not in choices:
-        raise InputError(f"{where}{key}", v, f"one of {list(choices)}", src)
-    return v
-
-
-def _boolean(table, key, where, src, default):
-    v = table.get(key, default)
-    if not isinstance(v, bool):
-        raise InputError(f"{where}{key}", v, "true or false", src)
-    return v
-
-
-def _panels(table, where, src):
-    v = table.get("panels", None)
-    if v is None:
-        raise InputError(f"{where}panels", None, "an integer ≥ 1 (required)", src)
-    if isinstance(v, bool) or not isinstance(v, int) or v < 1 or v > 2000:
-        raise InputError(f"{where}panels", v, "an integer in [1, 2000]", src)
-    return v
-
-
-def _string(table, key, where, src, default):
-    v = table.get(key, default)
-    if not isinstance(v, str) or not v:
-        raise InputError(f"{where}{key}", v, "a non-empty string", src)
-    return v
-
-
 def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
     where = f"surfaces[{i}]."
     if not isinstance(s, dict):
         raise InputError(f"surfaces[{i}]", s, "a table", src)
     explicit = "sections" in s
-    _check_keys(s, _EXPL_KEYS if explicit else _PARAM_KEYS, where, src)
-    name = _string(s, "name", where, src, f"surface{i}")
+    check_keys(s, _EXPL_KEYS if explicit else _PARAM_KEYS, where, src)
+    name = read_string(s, "name", where, src, f"surface{i}")
     if name in RESERVED_NAMES or any(c in name for c in ".=,"):
         raise InputError(
             f"{where}name", name,
@@ -176,11 +77,11 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
             "are surface.parameter)",
             src,
         )  # fmt: skip
-    panels = _panels(s, where, src)
-    spacing = _choice(s, "spacing", where, src, ("cosine", "linear"), "cosine")
-    vertical = _boolean(s, "vertical", where, src, False)
-    mirror = _boolean(s, "mirror", where, src, not vertical)
-    airfoil = _string(s, "airfoil", where, src, "thin")
+    panels = read_panels(s, where, src)
+    spacing = read_choice(s, "spacing", where, src, ("cosine", "linear"), "cosine")
+    vertical = read_bool(s, "vertical", where, src, False)
+    mirror = read_bool(s, "mirror", where, src, not vertical)
+    airfoil = read_string(s, "airfoil", where, src, "thin")
 
     def resolve(a, field):
         if a not in tables:
@@ -192,13 +93,13 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
             raise InputError(
                 f"{where}planform", None, f"one of {list(PLANFORMS)} or [[surfaces.sections]]", src
             )
-        planform = _choice(s, "planform", where, src, PLANFORMS, None)
+        planform = read_choice(s, "planform", where, src, PLANFORMS, None)
         if vertical and mirror:
             raise InputError(f"{where}mirror", True, "false for a vertical surface", src)
-        span = _param(s, "span", where, src, "surface")
-        root = _param(s, "root_chord", where, src, "surface")
+        span = read_param(s, "span", where, src, "surface")
+        root = read_param(s, "root_chord", where, src, "surface")
         if planform == "tapered":
-            tip = _param(s, "tip_chord", where, src, "surface")
+            tip = read_param(s, "tip_chord", where, src, "surface")
         else:
             if "tip_chord" in s:
                 raise InputError(
@@ -208,17 +109,17 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
                     src,
                 )
             tip = root if planform == "rectangular" else 0.0
-        dihedral = _param(s, "dihedral_deg", where, src, "surface", "dihedral", 0.0)
-        sweep = _param(s, "sweep_deg", where, src, "surface", "sweep", 0.0)
-        twist = _param(s, "twist_deg", where, src, "surface", "twist", 0.0)
-        incidence = _param(s, "incidence_deg", where, src, "surface", "incidence", 0.0)
-        origin = _param(s, "origin", where, src, "surface", default=(0.0, 0.0, 0.0), vector=True)
+        dihedral = read_param(s, "dihedral_deg", where, src, "surface", "dihedral", 0.0)
+        sweep = read_param(s, "sweep_deg", where, src, "surface", "sweep", 0.0)
+        twist = read_param(s, "twist_deg", where, src, "surface", "twist", 0.0)
+        incidence = read_param(s, "incidence_deg", where, src, "surface", "incidence", 0.0)
+        origin = read_param(s, "origin", where, src, "surface", default=(0.0, 0.0, 0.0), vector=True)
         spec = SurfaceSpec(
             name=name, kind="parametric", panels=panels, spacing=spacing, mirror=mirror,
             vertical=vertical, planform=planform,
             airfoils=(resolve(airfoil, f"{where}airfoil"),),
         )  # fmt: skip
-        f = _device  # noqa: E731
+        f = device_array  # noqa: E731
         params = dict(
             span=f(span), root_chord=f(root), tip_chord=f(tip), dihedral=f(np.deg2rad(dihedral)),
             sweep=f(np.deg2rad(sweep)), twist=f(np.deg2rad(twist)),
@@ -240,11 +141,11 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
         w = f"{where}sections[{j}]."
         if not isinstance(sec, dict):
             raise InputError(f"{where}sections[{j}]", sec, "a table", src)
-        _check_keys(sec, _SECTION_KEYS, w, src)
-        le.append(_param(sec, "leading_edge", w, src, "surface", vector=True))
-        chord.append(_param(sec, "chord", w, src, "surface"))
-        twist.append(np.deg2rad(_param(sec, "twist_deg", w, src, "surface", "twist", 0.0)))
-        foils.append(resolve(_string(sec, "airfoil", w, src, airfoil), f"{w}airfoil"))
+        check_keys(sec, _SECTION_KEYS, w, src)
+        le.append(read_param(sec, "leading_edge", w, src, "surface", vector=True))
+        chord.append(read_param(sec, "chord", w, src, "surface"))
+        twist.append(np.deg2rad(read_param(sec, "twist_deg", w, src, "surface", "twist", 0.0)))
+        foils.append(resolve(read_string(sec, "airfoil", w, src, airfoil), f"{w}airfoil"))
     le = np.asarray(le)
     n = len(secs)
     check_sections(where, le, mirror, src)
@@ -281,7 +182,7 @@ def _parse_surface(s: dict, i: int, src: str, base: Path | None, tables: dict):
         vertical=vertical, airfoils=tuple(foils), section_s=tuple(float(x) for x in s_full),
         section_src=tuple(src_idx), section_flip=tuple(flip), gap=bool(mirror and start == 0),
     )  # fmt: skip
-    params = dict(leading_edge=_device(le), chord=_device(chord), twist=_device(twist))
+    params = dict(leading_edge=device_array(le), chord=device_array(chord), twist=device_array(twist))
     _surface_cd0(s, where, src, params)
     return spec, params
 
@@ -290,160 +191,7 @@ def _surface_cd0(s: dict, where: str, src: str, params: dict):
     """``cd0``: a section drag coefficient added on the whole surface (skin friction
     or roughness its polar misses); stored only when given."""
     if "cd0" in s:
-        params["cd0"] = _device(_number(s, "cd0", where, src, lo=0.0, hi=1.0))
-
-
-def _parse_trim(data: dict, src: str) -> float | None:
-    """``[trim]``: the kite's default trim pitch θ [rad] (``pitch_deg`` in the file), the
-    pitch at which :meth:`awevsm.flight.trim.TrimConditions.create` and ``awevsm trim`` trim it
-    unless told otherwise; None without the table (θ = 0)."""
-    t = data.get("trim")
-    if t is None:
-        return None
-    if not isinstance(t, dict):
-        raise InputError("trim", t, "a table", src)
-    _check_keys(t, _TRIM_KEYS, "trim.", src)
-    if "pitch_deg" not in t:
-        return None
-    rng = RANGES["trim"]["pitch"]
-    return float(
-        np.deg2rad(_number(t, "pitch_deg", "trim.", src, lo=np.rad2deg(rng.lo), hi=np.rad2deg(rng.hi)))
-    )
-
-
-def _parse_parasitic(data: dict, params: dict, src: str) -> tuple[ParasiticSpec, ...]:
-    """``[[parasitic]]`` items (``awevsm.vsm.parasitic``): ``params[name]`` holds their
-    numbers (``cda`` or ``cd`` and ``area``, ``point``, and with a table ``alpha`` [rad]
-    and ``factor``)."""
-    out = []
-    for where, t, name in _named_tables(data.get("parasitic", []), "parasitic", _PARASITIC_KEYS, src):
-        if name in params or name in RESERVED_NAMES:
-            raise InputError(f"{where}name", name, "a name not used by a surface, item or table", src)
-        p = {}
-        if "cda" in t:
-            if "cd" in t or "area" in t:
-                raise InputError(f"{where}cda", t["cda"], "either cda, or cd with area (not both)", src)
-            given = "cda"
-            p["cda"] = _number(t, "cda", where, src, lo=0.0)
-        elif "cd" in t or "area" in t:
-            given = "cd"
-            p["cd"] = _number(t, "cd", where, src, lo=0.0)
-            p["area"] = _number(t, "area", where, src, lo=0.0, lo_open=True)
-        else:
-            raise InputError(
-                f"{where}cda", None, "a drag area C_D·A [m²] ≥ 0, or cd with area (required)", src
-            )
-        p["point"] = _vector(t, "point", where, src)
-        tabulated = "alpha_deg" in t or "factor" in t
-        if tabulated:
-            a, f = t.get("alpha_deg"), t.get("factor")
-            ok = lambda v: (  # noqa: E731
-                isinstance(v, list) and len(v) >= 2
-                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
-                and all(math.isfinite(float(x)) for x in v)
-            )  # fmt: skip
-            if not ok(a):
-                raise InputError(f"{where}alpha_deg", a, "two or more finite angles [deg] (with factor)", src)
-            a = np.asarray(a, float)
-            if np.any(np.diff(a) <= 0) or np.any(np.abs(a) > 180):
-                raise InputError(f"{where}alpha_deg", a.tolist(), "increasing angles in [-180, 180] deg", src)
-            if not ok(f) or len(f) != len(a):
-                raise InputError(f"{where}factor", f, f"{len(a)} finite factors, one per alpha_deg", src)
-            f = np.asarray(f, float)
-            if np.any(f < 0):
-                raise InputError(f"{where}factor", f.tolist(), "factors ≥ 0", src)
-            p["alpha"], p["factor"] = np.deg2rad(a), f
-        params[name] = {k: _device(v) for k, v in p.items()}
-        out.append(ParasiticSpec(name=name, given=given, tabulated=tabulated))
-    return tuple(out)
-
-
-def _named_tables(tables, key: str, allowed: set, src: str):
-    """``(where, table, name)`` of each table of an array of tables ``[[key]]``, its keys
-    checked and its ``name`` required."""
-    if not isinstance(tables, list):
-        raise InputError(key, tables, f"an array of [[{key}]] tables", src)
-    for i, t in enumerate(tables):
-        where = f"{key}[{i}]."
-        if not isinstance(t, dict):
-            raise InputError(f"{key}[{i}]", t, "a table", src)
-        _check_keys(t, allowed, where, src)
-        if "name" not in t:
-            raise InputError(f"{where}name", None, "a non-empty string (required)", src)
-        yield where, t, _string(t, "name", where, src, None)
-
-
-def _parse_controls(data: dict, specs: list[SurfaceSpec], src: str) -> tuple[ControlSpec, ...]:
-    controls = data.get("controls", [])
-    by_name = {s.name: s for s in specs}
-    out: list[ControlSpec] = []
-    for where, c, name in _named_tables(controls, "controls", _CONTROL_KEYS, src):
-        if name in (o.name for o in out):
-            raise InputError(f"{where}name", name, "a name not used by another control", src)
-        if "surface" not in c:
-            raise InputError(f"{where}surface", None, f"one of {list(by_name)} (required)", src)
-        surface = c["surface"]
-        if surface not in by_name:
-            raise InputError(f"{where}surface", surface, f"one of {list(by_name)}", src)
-        surf = by_name[surface]
-        kind = _choice(c, "kind", where, src, CONTROL_KINDS, "symmetric")
-        if kind == "antisymmetric" and not surf.mirror:
-            raise InputError(f"{where}kind", kind, f'"symmetric" (surface {surface!r} is not mirrored)', src)
-        span = c.get("span", [0.0, 1.0])
-        if (
-            not isinstance(span, list)
-            or len(span) != 2
-            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in span)
-            or not (0.0 <= float(span[0]) < float(span[1]) <= 1.0)
-        ):
-            raise InputError(f"{where}span", span, "[eta0, eta1] with 0 ≤ eta0 < eta1 ≤ 1", src)
-        chord_fraction = _number(c, "chord_fraction", where, src, 0.25, 0.0, 1.0, lo_open=True, hi_open=True)
-        model = _choice(c, "model", where, src, CONTROL_MODELS, "delta_cl")
-        out.append(
-            ControlSpec(
-                name=name,
-                surface=surface,
-                kind=kind,
-                span=(float(span[0]), float(span[1])),
-                chord_fraction=chord_fraction,
-                model=model,
-            )  # fmt: skip
-        )
-    return tuple(out)
-
-
-def _parse_mass_tether(data: dict, params: dict, source: str):
-    """``[mass]`` and ``[tether]`` (docs/trim.md): stored as ``params["mass"]`` and
-    ``params["tether"]`` (differentiable, overridable as ``mass.mass`` etc.)."""
-    for table, keys in (("mass", _MASS_KEYS), ("tether", _TETHER_KEYS)):
-        if table not in data:
-            continue
-        t = data[table]
-        if not isinstance(t, dict):
-            raise InputError(table, t, "a table", source)
-        _check_keys(t, keys, f"{table}.", source)
-        if table in params:
-            raise InputError(
-                f"[{table}]",
-                "a surface of that name",
-                f"no surface named {table!r} when [{table}] is given",
-                source,
-            )
-        out = {}
-        w = f"{table}."
-        if table == "mass":
-            out["mass"] = _param(t, "mass", w, source, "mass")
-            out["cg"] = _param(t, "cg", w, source, "mass", vector=True)
-            out["inertia"] = _param(t, "inertia", w, source, "mass", vector=True)
-            out["inertia_products"] = _param(
-                t, "inertia_products", w, source, "mass", default=(0.0, 0.0, 0.0), vector=True
-            )
-        else:
-            out["attachment"] = _param(t, "attachment", w, source, "tether", vector=True)
-            for k in ("length", "EA", "diameter", "mass_per_length", "cd"):
-                if k in t:
-                    out[k] = _param(t, k, w, source, "tether")
-        params[table] = {k: _device(v) for k, v in out.items()}
+        params["cd0"] = device_array(read_number(s, "cd0", where, src, lo=0.0, hi=1.0))
 
 
 def _components(tables: list, specs: list[SurfaceSpec], params: dict, src: str) -> list[int]:
@@ -506,7 +254,7 @@ def parse_kite(
     :func:`~awevsm.vsm.polars.flap_table`); they take precedence over shipped polars and
     files.
     """
-    _check_keys(data, _TOP_KEYS, "", source)
+    check_keys(data, _TOP_KEYS, "", source)
     surfaces = data.get("surfaces")
     if not isinstance(surfaces, list) or not surfaces:
         raise InputError("surfaces", surfaces, "at least one [[surfaces]] table", source)
@@ -527,22 +275,24 @@ def parse_kite(
     ref_in = data.get("reference", {})
     if not isinstance(ref_in, dict):
         raise InputError("reference", ref_in, "a table", source)
-    _check_keys(ref_in, _REF_KEYS, "reference.", source)
+    check_keys(ref_in, _REF_KEYS, "reference.", source)
     ref = {}
     for k in ("area", "span", "chord"):
         if k in ref_in:
-            ref[k] = _device(_param(ref_in, k, "reference.", source, "reference"))
+            ref[k] = device_array(read_param(ref_in, k, "reference.", source, "reference"))
     if "point" in ref_in:
-        ref["point"] = _device(_param(ref_in, "point", "reference.", source, "reference", vector=True))
+        ref["point"] = device_array(
+            read_param(ref_in, "point", "reference.", source, "reference", vector=True)
+        )
     name = data.get("name", Path(source).stem if source != "<dict>" else "kite")
     if not isinstance(name, str):
         raise InputError("name", name, "a string", source)
-    controls = _parse_controls(data, specs, source)
-    _parse_mass_tether(data, params, source)
-    parasitic = _parse_parasitic(data, params, source)
+    controls = parse_controls(data, specs, source)
+    parse_mass_tether(data, params, source)
+    parasitic = parse_parasitic(data, params, source)
     spec = KiteSpec(
         name=name, surfaces=tuple(specs), controls=controls, parasitic=parasitic,
-        trim_pitch=_parse_trim(data, source),
+        trim_pitch=parse_trim(data, source),
     )  # fmt: skip
     polars = PolarSet.build([tables[a] for a in spec.airfoil_names])
     problems = polar_control_problems(spec, polars)

@@ -31,6 +31,7 @@ __all__ = [
     "xfoil_table",
 ]
 
+
 def _read_text(text_or_path, name, field="airfoil"):
     """``(text, name)`` of a polar given as a :class:`~pathlib.Path`, a path string
     (one line, no comma, naming a file) or the file's text itself."""
