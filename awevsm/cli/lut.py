@@ -76,7 +76,7 @@ def run(args) -> int:
     if len({o.resolve() for o in outs}) != len(outs):
         raise awevsm.InputError("--out", args.out, "distinct table files")
     for o in outs:  # every path before the grid is solved
-        lut.table_format(o)
+        lut.format_of(o)
         check_writable(o, "--out", example="table.csv")
     n = len(alphas) * len(betas) * math.prod(len(v) for v in controls.values())
     progress = args.progress if args.progress is not None else (n > common.CHUNK and sys.stderr.isatty())
