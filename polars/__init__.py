@@ -1,4 +1,7 @@
-"""Airfoil polar tables shipped with awevsm (installed as ``awevsm._polars``).
+"""Airfoil polar tables shipped with awevsm, installed as the package ``awevsm.io.data.polars``
+(pyproject.toml maps this folder to it).
 
-The files are plain CSV (see docs/polars.md); this module only makes them package data.
+The files are plain CSV (see docs/polars.md), read by :mod:`awevsm.io.polar_files`; this
+module only makes them package data. ``sections/`` holds the coordinates that
+``tools/generate_polars.py`` makes some of the tables from.
 """
