@@ -21,9 +21,11 @@ from awevsm.analyses.sweep import grid, sweep  # noqa: E402  (the function shado
 from awevsm.compilation_cache import enable_compilation_cache  # noqa: E402
 from awevsm.errors import InputError  # noqa: E402
 from awevsm.io.kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
-from awevsm.vsm.circulation import SolverOptions, Status  # noqa: E402
+from awevsm.status import Status  # noqa: E402
+from awevsm.vsm.circulation import SolverOptions  # noqa: E402
 from awevsm.vsm.geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
-from awevsm.vsm.solve import Result, solve  # noqa: E402
+from awevsm.vsm.result import Result  # noqa: E402
+from awevsm.vsm.solve import solve  # noqa: E402
 from awevsm.vsm.state import State  # noqa: E402
 
 __version__ = "0.1.0"

@@ -69,7 +69,8 @@ os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 import awevsm
 from awevsm.analyses.frozen import freeze, solve_frozen
 from awevsm.vsm.circulation import jacobian, residual, solve_gamma
-from awevsm.vsm.solve import _static, prepare_theta, reference_inverse, solve_shared
+from awevsm.vsm.problem import prepare_problem, problem_static
+from awevsm.vsm.solve import reference_inverse, solve_shared
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -403,28 +404,28 @@ def peak_rss(n, points, chunk, wake):
 def sweep_profile(n, points, options, reps=3):
     """Where the time of a batched sweep goes: jitted, vmapped prefixes of the pipeline."""
     kite = make_kite(n)
-    static = _static(kite, options)
+    static = problem_static(kite, options)
     st = awevsm.grid(alpha=np.deg2rad(np.linspace(0.0, 10.0, points)), airspeed=V, rho=RHO)
     st = jax.tree_util.tree_map(jnp.asarray, st)
 
     def theta_only(s):
         # Return a reduction of the matrix: returning it from vmap would broadcast an
         # unbatched (shared) matrix to (B, N, N, 3) and time that copy instead.
-        th = prepare_theta(kite, s, options)[2]
-        return th["v_cp"], sum(jnp.sum(a) for a in th["aic"])
+        th = prepare_problem(kite, s, options)[2]
+        return th.v_cp, sum(jnp.sum(a) for a in th.aic)
 
     def newton(s):
-        return solve_gamma(static, prepare_theta(kite, s, options)[2])[0]
+        return solve_gamma(static, prepare_problem(kite, s, options)[2])[0]
 
     def one_lu(s):  # one Newton linear solve (J at Γ = 0), as a cost unit
-        th = prepare_theta(kite, s, options)[2]
+        th = prepare_problem(kite, s, options)[2]
         g = jnp.zeros(n)
         return jnp.linalg.solve(jacobian(static, g, th), residual(static, g, th))
 
     def full(s):
         return awevsm.solve(kite, s, options).CL
 
-    fns = {"prepare_theta (geometry + induction matrix)": theta_only, "+ Newton (solve_gamma)": newton,
+    fns = {"prepare_problem (geometry + induction matrix)": theta_only, "+ Newton (solve_gamma)": newton,
            "full solve (+ induction matrix at the aerodynamic centres, loads, Trefftz)": full,
            "one LU solve of J (per Newton step)": one_lu}  # fmt: skip
     out = {}

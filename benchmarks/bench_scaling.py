@@ -5,8 +5,8 @@ takes over) (rectangular AR 10 wing, flat sections, α = 5°, V = 20 m/s,
 default options: VSM, 5 filaments, wake along V∞) this times, as separate jitted
 functions on materialised inputs:
 
-* ``prepare_theta``: geometry, local wind and the induction matrix at the control
-  points (``awevsm.vsm.solve.prepare_theta``): O(N²) Biot–Savart kernels;
+* ``prepare_problem``: geometry, local wind and the induction matrix at the control
+  points (``awevsm.vsm.solve.prepare_problem``): O(N²) Biot–Savart kernels;
 * ``solve_gamma``: the damped Newton iteration on that input
   (``awevsm.vsm.circulation.solve_gamma``): per step an O(N²) Jacobian and an O(N³) LU solve;
 * ``one LU solve``: ``jnp.linalg.solve`` of the N × N Newton matrix, the O(N³) part;
@@ -50,7 +50,7 @@ os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm
 from awevsm.vsm.circulation import jacobian, solve_gamma
-from awevsm.vsm.solve import _static, prepare_theta
+from awevsm.vsm.problem import prepare_problem, problem_static
 
 V, ALPHA_DEG = 20.0, 5.0
 OPTIONS = awevsm.SolverOptions()
@@ -89,8 +89,8 @@ def timed(fn, make_args, budget=0.4, min_reps=5, max_reps=200):
 
 def bench(n):
     kite = make_kite(n)
-    static = _static(kite, OPTIONS)
-    build = jax.jit(lambda k, s: prepare_theta(k, s, OPTIONS)[2])
+    static = problem_static(kite, OPTIONS)
+    build = jax.jit(lambda k, s: prepare_problem(k, s, OPTIONS)[2])
     newton = jax.jit(lambda th: solve_gamma(static, th))
     lu = jax.jit(lambda J, b: jnp.linalg.solve(J, b))
     full = jax.jit(lambda k, s: awevsm.solve(k, s, OPTIONS).CL)
@@ -129,7 +129,7 @@ def plot(rows, path):
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     ax.loglog(n, get("full"), "o-", color="k", label="full solve (awevsm.solve)")
-    ax.loglog(n, get("build"), "s-", color="C0", label="induction matrix at control points (prepare_theta)")
+    ax.loglog(n, get("build"), "s-", color="C0", label="induction matrix at control points (prepare_problem)")
     ax.loglog(n, get("newton"), "^-", color="C3", label="Newton iteration (solve_gamma)")
     ax.loglog(n, get("lu"), "v--", color="C1", label="one LU solve of the N×N Newton matrix")
     mid = int(np.argmin(np.abs(n - 100)))
@@ -194,7 +194,7 @@ def main(argv=None):
         + ", at end: " + " / ".join(f"{x:.2f}" for x in os.getloadavg()) + " (shared machine)",
         "- medians of repeated jitted calls on materialised inputs, each call at a fresh α; figure: `scaling.png`",
         "",
-        "| N | prepare_theta [ms] | solve_gamma [ms] | Newton iterations | one LU solve [ms] | full solve [ms] "
+        "| N | prepare_problem [ms] | solve_gamma [ms] | Newton iterations | one LU solve [ms] | full solve [ms] "
         "| Newton / matrix build | rest of the solve [ms] |",
         "|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]  # fmt: skip
@@ -207,7 +207,7 @@ def main(argv=None):
     cross = [r["n"] for r in rows if r["newton"] > r["build"]]
     lines += [
         "",
-        "*rest of the solve* = full − prepare_theta − solve_gamma: the induction matrix at the aerodynamic centres, "
+        "*rest of the solve* = full − prepare_problem − solve_gamma: the induction matrix at the aerodynamic centres, "
         "the loads and the Trefftz-plane drag (another O(N²) build), plus fusion differences between the pieces.",
         "",
         (

@@ -56,10 +56,12 @@ os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm  # enables float64 (before any array is created)
 from awevsm.vsm import polars as _polars
-from awevsm.vsm.circulation import _scale, induced, residual, solve_gamma
+from awevsm.vsm.circulation import induced, residual, residual_scale, solve_gamma
 from awevsm.vsm.geometry import build_panels, reference_values
+from awevsm.vsm.induction import aic_at_points
 from awevsm.vsm.loads import coefficients, panel_forces
-from awevsm.vsm.solve import _aic, _local_wind, _prepare, _static, prepare_theta
+from awevsm.vsm.problem import prepare_problem, prepare_solve, problem_static
+from awevsm.vsm.state import local_wind
 
 COEFS = ("CL", "CD", "CY", "Cl", "Cm", "Cn")
 AIRSPEED, RHO = 20.0, 1.225
@@ -144,14 +146,14 @@ jac_fn = jax.jit(jax.jacfwd(coefs_of_x))
 # ----------------------------------------------------------------------- baseline
 
 
-def _loads(kite, state, options, panels, ref, theta, static, gamma):
-    """The post-processing of ``awevsm.vsm.solve._solve`` (coefficients from Γ), for kites
+def _loads(kite, state, options, panels, ref, problem, static, gamma):
+    """The post-processing of ``awevsm.vsm.solve.solve_jitted`` (coefficients from Γ), for kites
     without controls. The Checks table compares its CL with awevsm's."""
-    u_cp = theta["v_cp"] + induced(theta["aic"], gamma)
+    u_cp = problem.v_cp + induced(problem.aic, gamma)
     alpha_cp = jnp.arctan2(jnp.sum(u_cp * panels.z_hat, -1), jnp.sum(u_cp * panels.x_hat, -1))
-    _, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, theta.get("delta"), static.weight)
-    aic_ac = _aic(panels.ac, kite, panels, state, options, on_ac=True)
-    u_ac = _local_wind(panels.ac, state, ref) + induced(aic_ac, gamma)
+    _, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, problem.delta, static.weight)
+    aic_ac = aic_at_points(panels.ac, kite, panels, state, options, on_ac=True)
+    u_ac = local_wind(panels.ac, state, ref) + induced(aic_ac, gamma)
     f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
     force = jnp.sum(f, axis=0)
     moment = jnp.sum(jnp.cross(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
@@ -162,24 +164,24 @@ def _loads(kite, state, options, panels, ref, theta, static, gamma):
 def make_baseline(kite):
     """Naive jitted Newton prototype: AIC rebuilt per call, J = jacfwd(residual) each
     step, full steps (no line search), a fixed number of iterations; same loads."""
-    static = _static(kite, OPTIONS)
+    static = problem_static(kite, OPTIONS)
 
     @jax.jit
     def baseline(kite, state):
-        panels, ref, theta = prepare_theta(kite, state, OPTIONS)
-        F = lambda g: residual(static, g, theta)  # noqa: E731
+        panels, ref, problem = prepare_problem(kite, state, OPTIONS)
+        F = lambda g: residual(static, g, problem)  # noqa: E731
 
         def step(_, g):
             return g - jnp.linalg.solve(jax.jacfwd(F)(g), F(g))
 
         gamma = lax.fori_loop(0, BASELINE_ITERS, step, jnp.zeros(panels.n))
-        coef = _loads(kite, state, OPTIONS, panels, ref, theta, static, gamma)
+        coef = _loads(kite, state, OPTIONS, panels, ref, problem, static, gamma)
         return {c: coef[c] for c in COEFS}, gamma
 
     @jax.jit
     def scaled_residual(kite, state, gamma):
-        _, _, theta = prepare_theta(kite, state, OPTIONS)
-        return jnp.max(jnp.abs(residual(static, gamma, theta))) / _scale(theta)
+        _, _, problem = prepare_problem(kite, state, OPTIONS)
+        return jnp.max(jnp.abs(residual(static, gamma, problem))) / residual_scale(problem)
 
     return baseline, scaled_residual
 
@@ -304,7 +306,7 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
     """
     kite = make_kite(n)
     o = OPTIONS
-    static = _static(kite, o)
+    static = problem_static(kite, o)
 
     def p0(kite, s):
         return s.alpha * 1.0
@@ -313,14 +315,14 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
         panels = build_panels(kite)
         ref = reference_values(kite, panels)
         cp = panels.control_points(o.model)
-        return panels, ref, cp, _local_wind(cp, s, ref)
+        return panels, ref, cp, local_wind(cp, s, ref)
 
     def p2(kite, s):
-        return _prepare(kite, s, o)
+        return prepare_solve(kite, s, o)
 
     def p3(kite, s):
-        panels, ref, theta, aic_ac, wake_ac = _prepare(kite, s, o)
-        return solve_gamma(static, theta), aic_ac, wake_ac
+        panels, ref, problem, aic_ac, wake_ac = prepare_solve(kite, s, o)
+        return solve_gamma(static, problem), aic_ac, wake_ac
 
     def p5(kite, s):
         return solve_fn(kite, s)
@@ -334,11 +336,11 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
     cp = jnp.concatenate([panels.control_points(o.model), panels.ac])
     own = np.zeros((2 * n, n), dtype=bool)
     own[n:] = np.eye(n, dtype=bool)
-    aic = jax.jit(lambda pts, panels, kite, s: _aic(pts, kite, panels, s, o, on_ac=own))
+    aic = jax.jit(lambda pts, panels, kite, s: aic_at_points(pts, kite, panels, s, o, on_ac=own))
     ident = jax.jit(lambda pts, panels, kite, s: pts * 1.0)
-    theta = jax.jit(lambda kite, s: prepare_theta(kite, s, o)[2])(kite, states[0])
+    problem = jax.jit(lambda kite, s: prepare_problem(kite, s, o)[2])(kite, states[0])
     newton = [
-        jax.jit(lambda th, k=k: solve_gamma(_static(kite, awevsm.SolverOptions(max_iter=k)), th)[0])
+        jax.jit(lambda th, k=k: solve_gamma(problem_static(kite, awevsm.SolverOptions(max_iter=k)), th)[0])
         for k in (1, 3)
     ]
 
@@ -347,8 +349,8 @@ def profile_case(n: int, reps: int) -> tuple[list[tuple[str, float, float, str]]
     fns += [
         (aic, (cp, panels, kite, states[0])),
         (ident, (cp, panels, kite, states[0])),
-        (newton[0], (theta,)),
-        (newton[1], (theta,)),
+        (newton[0], (problem,)),
+        (newton[1], (problem,)),
     ]
     for f, args in fns:
         jax.block_until_ready(f(*(args or (kite, states[0]))))

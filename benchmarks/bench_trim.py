@@ -57,8 +57,7 @@ def log(*a):
 def megawes(n: int) -> awevsm.Kite:
     k = awevsm.load_kite("megawes")
     split = PANEL_SPLIT[n]
-    surfs = tuple(dataclasses.replace(s, panels=p) for s, p in zip(k.spec.surfaces, split, strict=True))
-    return dataclasses.replace(k, spec=dataclasses.replace(k.spec, surfaces=surfs))
+    return k.with_panels(split)
 
 
 def timing(panels, reps, out):

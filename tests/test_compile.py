@@ -15,7 +15,8 @@ import awevsm
 from awevsm import _compile
 from awevsm.flight import trim as T
 from awevsm.validation.megawes_table import TRIM_PITCH_DEG
-from awevsm.vsm import solve as aero
+from awevsm.vsm import geometry_cache, result
+from awevsm.vsm import solve as vsm_solve
 
 KITE = wing(panels=8, dihedral_deg=4.0, sweep_deg=10.0)
 STATE = awevsm.State.create(0.08, 0.04, 25.0, 1.2, (0.02, -0.03, 0.01))
@@ -70,15 +71,15 @@ def test_quick_program_moves_up_when_hot_and_both_tiers_agree(policy):
 
 def test_solve_in_both_tiers_agrees(policy):
     policy("quick")
-    aero._GEOMETRY_CACHE.clear()
+    geometry_cache.clear_geometry_cache()
     quick = awevsm.solve(KITE, STATE)
-    buffers, layout = aero._known(KITE, awevsm.SolverOptions())[1]
-    assert aero._solve_flat.tier() == "quick"
-    optimised = aero._solve_flat.jitted.lower(
+    buffers, layout = geometry_cache.cached_geometry(KITE, awevsm.SolverOptions())[1]
+    assert vsm_solve.solve_program.tier() == "quick"
+    optimised = vsm_solve.solve_program.jitted.lower(
         buffers, STATE, None, options=awevsm.SolverOptions(), layout=layout
     )
     packed = optimised.compile(_compile.OPTIMISED)(buffers, STATE, None)
-    np.testing.assert_allclose(aero.unpack(np.asarray(packed)).gamma, quick.gamma, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(result.unpack(np.asarray(packed)).gamma, quick.gamma, rtol=1e-13, atol=1e-15)
 
 
 def test_eager_grad_uses_the_state_jacobian_and_equals_traced_ad():
@@ -90,9 +91,9 @@ def test_eager_grad_uses_the_state_jacobian_and_equals_traced_ad():
     def cl(a, v=25.0):
         return awevsm.solve(KITE, awevsm.State(alpha=a, beta=0.04, airspeed=v, rho=1.2, rates=STATE.rates)).CL
 
-    size = aero._state_jacobian.cache_size()
+    size = vsm_solve.state_jacobian_program.cache_size()
     eager = float(jax.grad(cl)(0.08))
-    assert aero._state_jacobian.cache_size() >= max(size, 1)
+    assert vsm_solve.state_jacobian_program.cache_size() >= max(size, 1)
     traced = float(jax.jit(jax.grad(cl))(0.08))
     np.testing.assert_allclose(eager, traced, rtol=1e-12)
     h = 1e-6
@@ -113,7 +114,7 @@ def test_eager_grad_uses_the_state_jacobian_and_equals_traced_ad():
     np.testing.assert_allclose(d, (float(span(10.0 + 1e-5)) - float(span(10.0 - 1e-5))) / 2e-5, rtol=1e-6)
     # The stability derivatives come from the same program.
     sd = awevsm.stability_derivatives(KITE, STATE, opts)
-    assert aero._state_jacobian.cache_size() >= 1
+    assert vsm_solve.state_jacobian_program.cache_size() >= 1
     np.testing.assert_allclose(sd.body[0 + 3, 0], jax.jacfwd(coeffs)(x0)[3, 0], rtol=1e-10)
 
 
@@ -143,10 +144,7 @@ def test_stability_derivatives_at_nonzero_rates_hold_stability_axis_rates_fixed(
 @pytest.fixture(scope="module")
 def trim_case():
     kite = awevsm.load_kite("megawes")
-    surfs = tuple(
-        dataclasses.replace(s, panels=p) for s, p in zip(kite.spec.surfaces, (10, 6, 4), strict=True)
-    )
-    kite = dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
+    kite = kite.with_panels((10, 6, 4))
     # The realistic MegAWES trim's pitch (at pitch 0 the wing sits near the RevE-HC stall).
     return kite, T.TrimConditions.create(kite, wind=15.0, pitch=np.deg2rad(TRIM_PITCH_DEG))
 

@@ -95,9 +95,9 @@ def test_delta_cl_model_adds_to_section_cl(kite):
     u = jnp.array([0.1, 0.05, 0.02, 0.0])
     r = awevsm.solve(kite, awevsm.State.create(ALPHA, airspeed=V, controls=u))
     assert bool(r.converged)
-    from awevsm.vsm.solve import _static
+    from awevsm.vsm.problem import problem_static
 
-    st = _static(kite, awevsm.SolverOptions())
+    st = problem_static(kite, awevsm.SolverOptions())
     cl0 = polars.evaluate(kite.polars, st.index, r.alpha_eff, None, st.weight)[0]
     np.testing.assert_allclose(np.asarray(r.cl - cl0), control_matrix(kite.spec) @ np.asarray(u), atol=1e-13)
 

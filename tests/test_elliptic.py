@@ -1,6 +1,5 @@
 """Thesis validation case: elliptic wing, AR 16, against the analytic lifting line."""
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -17,8 +16,7 @@ def analytic(alpha):
 
 
 def with_panels(kite, n):
-    s = dataclasses.replace(kite.spec.surfaces[0], panels=n)
-    return dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=(s,)))
+    return kite.with_panels(n)
 
 
 def errors(kite, options):

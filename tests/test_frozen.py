@@ -49,15 +49,15 @@ def test_frozen_equals_solve(system, alpha_deg, beta_deg, rates):
 def test_frozen_matrices_are_the_solve_matrices(system):
     # FrozenSystem.matrices stacks [AIC_cp (3 components), AIC_ac (3), Q_ff]; its block
     # views must be the matrices awevsm.solve builds for the same kite and options.
-    from awevsm.vsm.solve import _trefftz_matrix, _vortex_system
+    from awevsm.vsm.induction import assemble_induction, kite_trefftz_matrix
 
     ref = awevsm.State.create(0.0873, airspeed=1.0)
-    panels, _, _, aic, aic_ac = _vortex_system(KITE, ref, BODY)
+    panels, _, _, aic, aic_ac = assemble_induction(KITE, ref, BODY)
     n = KITE.spec.n_panels
     assert system.matrices.shape == (7 * n, n)
     # Built here outside jit, they differ from the jitted build by rounding (~1e-17).
     pairs = list(zip(system.aic + system.aic_ac, aic + aic_ac, strict=True))
-    pairs.append((system.q_ff, _trefftz_matrix(KITE, panels, ref, BODY)))
+    pairs.append((system.q_ff, kite_trefftz_matrix(KITE, panels, ref, BODY)))
     for got, want in pairs:
         want = np.asarray(want)
         np.testing.assert_allclose(np.asarray(got), want, rtol=1e-12, atol=1e-13 * np.abs(want).max())

@@ -31,8 +31,7 @@ def coeffs(kite, opts, z=0.8, y=0.0):
 
 
 def with_ht_panels(n):
-    surfs = tuple(dataclasses.replace(s, panels=n) if s.name == "ht" else s for s in KITE.spec.surfaces)
-    return dataclasses.replace(KITE, spec=dataclasses.replace(KITE.spec, surfaces=surfs))
+    return KITE.with_panels({"ht": n})
 
 
 @pytest.mark.parametrize("core_cross,expect_regular", [(0.0, False), (2.0, True)])
@@ -102,3 +101,17 @@ def test_tails_kite_ad_matches_fd_with_rotation():
     fd = np.stack([(f(x0.at[i].add(h)) - f(x0.at[i].add(-h))) / (2 * h) for i in range(5)], -1)
     scale = np.max(np.abs(fd), axis=-1, keepdims=True)
     assert np.max(np.abs(J - fd) / scale) < 1e-6
+
+
+def test_kite_with_panels_int_sequence_and_mapping():
+    names = [s.name for s in KITE.spec.surfaces]
+    counts = lambda k: [s.panels for s in k.spec.surfaces]  # noqa: E731
+    assert counts(KITE.with_panels(6)) == [6] * len(names)
+    assert counts(KITE.with_panels([8, 4, 2])) == [8, 4, 2]
+    mapped = KITE.with_panels({"ht": 5})
+    assert counts(mapped) == [5 if n == "ht" else s.panels for n, s in zip(names, KITE.spec.surfaces, strict=True)]
+    assert mapped.params is KITE.params and mapped.reference is KITE.reference  # only the structure changes
+    assert mapped.spec.n_panels == sum(counts(mapped)) and awevsm.build_panels(mapped).n == mapped.spec.n_panels
+    for bad in ({"nope": 4}, [4, 4], 0, {"ht": 2.5}):
+        with pytest.raises(awevsm.InputError):
+            KITE.with_panels(bad)

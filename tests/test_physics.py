@@ -1,5 +1,7 @@
 """2-D limit, symmetry and method options."""
 
+import dataclasses
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -56,15 +58,16 @@ def test_vsm_without_self_term_would_fail_2d_limit():
     a = np.deg2rad(4.0)
     st = awevsm.State.create(a, airspeed=20.0)
     opts = awevsm.SolverOptions(model="VSM")
-    from awevsm.vsm.circulation import _Static, solve_gamma
+    from awevsm.vsm.circulation import GammaStatic, solve_gamma
     from awevsm.vsm.geometry import airfoil_index
-    from awevsm.vsm.solve import prepare_theta
+    from awevsm.vsm.problem import prepare_problem
 
-    _, _, theta = prepare_theta(k, st, opts)
+    _, _, problem = prepare_problem(k, st, opts)
     panels = awevsm.build_panels(k)
     self_2d = panels.z_hat / (jnp.pi * panels.chord)[:, None]
-    theta["aic"] = tuple(a - jnp.eye(panels.n) * self_2d[:, k][:, None] for k, a in enumerate(theta["aic"]))
-    g, status = solve_gamma(_Static(tuple(airfoil_index(k.spec)), opts), theta)
+    aic = tuple(a - jnp.eye(panels.n) * self_2d[:, k][:, None] for k, a in enumerate(problem.aic))
+    problem = dataclasses.replace(problem, aic=aic)
+    g, status = solve_gamma(GammaStatic(tuple(airfoil_index(k.spec)), opts), problem)
     cl_mid = 2 * float(g[20]) / (20.0 * 1.0)
     assert cl_mid == pytest.approx(np.pi * a, rel=2e-2)  # half the 2-D value
 

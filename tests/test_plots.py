@@ -1,6 +1,5 @@
 """Figures render with the Agg backend and hold what they claim."""
 
-import dataclasses
 import os
 import subprocess
 import sys
@@ -50,8 +49,7 @@ def test_trim_figure_draws_the_trim_forces_and_tether(tmp_path):
     # The test suite's MegAWES (wing 16, HT 8, VT 4 panels, as in test_trim): the same
     # compiled lumped-tether trim.
     k = awevsm.load_kite("megawes")
-    surfs = tuple(dataclasses.replace(s, panels=p) for s, p in zip(k.spec.surfaces, (16, 8, 4), strict=True))
-    k = dataclasses.replace(k, spec=dataclasses.replace(k.spec, surfaces=surfs))
+    k = k.with_panels((16, 8, 4))
     r = T.trim(k, T.TrimConditions.create(k, pitch=0.0, wind=15.0), T.TrimOptions(tether="lumped"))
     assert bool(r.converged)
     backend = matplotlib.get_backend()

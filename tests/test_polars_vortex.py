@@ -130,7 +130,9 @@ def test_induction_matrix_matches_direct_sum():
     from awevsm.vsm.geometry import edge_left
 
     P = jnp.array([[0.7, 0.3, 0.4]])
-    aic = vortex.induction_matrix(P, p, jnp.array([1.0, 0.0, 0.0]), 0.0, 5, edge_left(k.spec))
+    aic = vortex.induction_matrix(
+        vortex.Lattice.create(p, edge_left(k.spec), 0.0, 5), P, jnp.array([1.0, 0.0, 0.0])
+    )
     for i in range(3):
         direct = np.zeros(3)
         for a, b in ((p.A_te[i], p.A[i]), (p.A[i], p.B[i]), (p.B[i], p.B_te[i])):
@@ -146,23 +148,20 @@ def test_fixed_parts_plus_semi_infinite_filaments_equal_the_one_pass_matrix(fila
     # V∞ per call; the sum must be the one-pass matrix, with cross-surface cores and
     # the own-bound mask, for wake directions with sideslip.
     from awevsm.vsm.geometry import edge_left, edge_surface, panel_surface
-    from awevsm.vsm.solve import _induction_points
+    from awevsm.vsm.induction import induction_points
 
     k = awevsm.load_kite("elliptic-ar16-tails")
     p = awevsm.build_panels(k)
     opts = awevsm.SolverOptions(filaments=filaments)
-    points, own = _induction_points(p, opts, p.control_points("VSM"), True)
+    points, own = induction_points(p, opts, p.control_points("VSM"), True)
     surf = panel_surface(k.spec)
-    kw = dict(
-        point_surface=np.concatenate([surf, surf]), panel_surface=surf, edge_surface=edge_surface(k.spec),
-        core_cross=2.0, skip_own_bound=own,
-    )  # fmt: skip
-    left = edge_left(k.spec)
-    fixed = vortex.induction_fixed(points, p, 1e-3, filaments, left, **kw)
+    lattice = vortex.Lattice.create(p, edge_left(k.spec), 1e-3, filaments, surf, edge_surface(k.spec), 2.0)
+    kw = dict(point_surface=np.concatenate([surf, surf]), skip_own_bound=own)
+    fixed = vortex.induction_fixed(lattice, points, **kw)
     for a, b in ((0.1, 0.0), (0.3, -0.2)):
         d = jnp.array([np.cos(a) * np.cos(b), -np.sin(b), np.sin(a) * np.cos(b)])
-        one = vortex.induction_components(points, p, d, 1e-3, filaments, left, **kw)
-        two = vortex.induction_from_fixed(fixed, d, left)
+        one = vortex.induction_components(lattice, points, d, **kw)
+        two = vortex.induction_from_fixed(lattice, fixed, d)
         scale = max(float(jnp.max(jnp.abs(x))) for x in one)
         for x, y in zip(one, two, strict=True):
             np.testing.assert_allclose(np.asarray(y), np.asarray(x), rtol=0, atol=1e-13 * scale)
@@ -187,8 +186,9 @@ def test_trefftz_drag_equals_quadratic_form_on_two_surfaces():
     left = edge_left(k.spec)
     d = jnp.array([0.99, 0.05, 0.1]) / np.sqrt(0.99**2 + 0.05**2 + 0.1**2)
     gamma = jnp.asarray(np.random.default_rng(0).normal(size=p.n))
-    q = np.asarray(vortex.trefftz_matrix(p, d, left, 0.0))
-    drag = float(vortex.trefftz_drag(p, gamma, d, left, 0.0))
+    lattice = vortex.Lattice.create(p, left, 0.0)
+    q = np.asarray(vortex.trefftz_matrix(lattice, d))
+    drag = float(vortex.trefftz_drag(lattice, gamma, d))
     np.testing.assert_allclose(drag, -0.5 * float(gamma @ q @ gamma), rtol=1e-13)
 
     dn = np.asarray(d)

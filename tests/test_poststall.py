@@ -8,8 +8,8 @@ from conftest import wing
 import awevsm
 from awevsm.analyses.continuation import sweep_alpha
 from awevsm.vsm import polars
-from awevsm.vsm.circulation import _scale, residual
-from awevsm.vsm.solve import _static, prepare_theta
+from awevsm.vsm.circulation import residual, residual_scale
+from awevsm.vsm.problem import prepare_problem, problem_static
 
 ALPHAS = np.deg2rad(np.arange(0.0, 25.01, 1.0))
 STATE = awevsm.State.create(0.0, airspeed=20.0)
@@ -30,9 +30,9 @@ def sweeps(ar8):
 def _independent_residual(kite, alpha, gamma):
     """Scaled residual ‖F(Γ)‖∞/(V c) recomputed from scratch for a returned Γ."""
     st = awevsm.State.create(alpha, airspeed=20.0)
-    _, _, theta = prepare_theta(kite, st, OPTS)
-    f = residual(_static(kite, OPTS), gamma, theta)
-    return float(jnp.max(jnp.abs(f)) / _scale(theta))
+    _, _, theta = prepare_problem(kite, st, OPTS)
+    f = residual(problem_static(kite, OPTS), gamma, theta)
+    return float(jnp.max(jnp.abs(f)) / residual_scale(theta))
 
 
 @pytest.mark.slow

@@ -15,7 +15,8 @@ from conftest import wing
 
 import awevsm
 from awevsm.analyses.frozen import freeze, solve_frozen
-from awevsm.vsm import solve as aero
+from awevsm.vsm import geometry_cache, induction, result
+from awevsm.vsm import solve as vsm_solve
 
 KITE = wing(panels=10, dihedral_deg=4.0)
 STATE = awevsm.State.create(0.09, 0.05, 21.0, 1.2, (0.01, -0.02, 0.03))
@@ -27,7 +28,7 @@ def test_concrete_result_is_numpy_views_equal_to_the_jax_result():
     # The Result of jax arrays, on the same (cached) geometry. It is another program
     # (and compiled with other options, awevsm._compile), which may round differently.
     opts = awevsm.SolverOptions()
-    ref = aero._solve(KITE, STATE, opts, geometry=aero.known_geometry(KITE, opts))
+    ref = vsm_solve.solve_jitted(KITE, STATE, opts, geometry=geometry_cache.known_geometry(KITE, opts))
     buffer = r.__dict__["_buffer"]
     leaves, ref_leaves = jax.tree_util.tree_leaves(r), jax.tree_util.tree_leaves(ref)
     assert len(leaves) == len(ref_leaves) == 19  # 16 fields, the status 3 leaves
@@ -98,19 +99,19 @@ def test_frozen_result_is_numpy_and_equals_solve():
 def test_geometry_is_built_once_per_concrete_kite_and_follows_changes():
     kite = wing(panels=10, dihedral_deg=4.0)
     opts = awevsm.SolverOptions()
-    first = aero.known_geometry(kite, opts)
-    assert aero.known_geometry(kite, opts) is first  # cached
-    assert aero.known_geometry(kite, awevsm.SolverOptions(filaments=3)) is not first  # per options
+    first = geometry_cache.known_geometry(kite, opts)
+    assert geometry_cache.known_geometry(kite, opts) is first  # cached
+    assert geometry_cache.known_geometry(kite, awevsm.SolverOptions(filaments=3)) is not first  # per options
     # Built inside the solve (the traced-kite path) or cached: the same numbers.
-    fresh = aero.unpack(np.asarray(aero._solve_packed(kite, STATE, opts)))
+    fresh = result.unpack(np.asarray(vsm_solve.solve_packed(kite, STATE, opts)))
     cached = awevsm.solve(kite, STATE)
     for a, b in zip(jax.tree_util.tree_leaves(cached), jax.tree_util.tree_leaves(fresh), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
     # A parameter replaced in place (the params dict is mutable) gives new panels.
     kite.params["wing"]["span"] = jnp.asarray(12.0)
-    assert aero.known_geometry(kite, opts) is not first
+    assert geometry_cache.known_geometry(kite, opts) is not first
     longer = awevsm.solve(kite, STATE)
-    direct = aero.unpack(np.asarray(aero._solve_packed(kite, STATE, opts)))
+    direct = result.unpack(np.asarray(vsm_solve.solve_packed(kite, STATE, opts)))
     np.testing.assert_allclose(longer.CL, direct.CL, rtol=1e-12)
     assert abs(float(longer.CL) - float(cached.CL)) > 1e-3  # a longer wing, more lift slope
     assert float(np.max(longer.ac[:, 1])) > 5.9
@@ -122,15 +123,15 @@ def test_no_geometry_cache_for_numpy_leaves_or_a_traced_kite():
     kite = wing(panels=10)
     numpy_kite = dataclasses.replace(kite, params=jax.tree_util.tree_map(np.asarray, kite.params))
     opts = awevsm.SolverOptions()
-    assert aero.known_geometry(numpy_kite, opts) is None  # NumPy arrays can change in place
+    assert geometry_cache.known_geometry(numpy_kite, opts) is None  # NumPy arrays can change in place
     seen = []
-    jax.jit(lambda k: seen.append(aero.known_geometry(k, opts)) or 0.0)(kite)
+    jax.jit(lambda k: seen.append(geometry_cache.known_geometry(k, opts)) or 0.0)(kite)
     assert seen == [None]
     # A concrete kite closed over inside a jit: its panels belong to that trace and
     # are not cached (no tracer escapes); outside, the kite gets concrete panels.
     fresh = wing(panels=10)
     cl = jax.jit(lambda a: awevsm.solve(fresh, dataclasses.replace(STATE, alpha=a)).CL)(0.09)
-    geometry = aero.known_geometry(fresh, opts)
+    geometry = geometry_cache.known_geometry(fresh, opts)
     assert not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(geometry))
     np.testing.assert_allclose(cl, awevsm.solve(fresh, STATE).CL, rtol=1e-12)
 
@@ -142,7 +143,7 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
 
     opts = awevsm.SolverOptions()
     kite = wing(panels=10, dihedral_deg=4.0)
-    tree = (kite, aero.known_geometry(kite, opts))
+    tree = (kite, geometry_cache.known_geometry(kite, opts))
     buffers, layout = _flat.pack(tree)
     n_leaves = len(jax.tree_util.tree_leaves(tree))
     assert len(buffers) < n_leaves // 4
@@ -152,7 +153,7 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
         np.testing.assert_array_equal(a, b)
     # Leaves marked alone get their own buffers (the Newton loop's x̂, ẑ and chord).
     panels = tree[1][0]
-    mine, _ = _flat.pack(tree, alone=aero._own_buffer)
+    mine, _ = _flat.pack(tree, alone=geometry_cache.own_buffer)
     assert len(mine) == len(buffers) + 4
     for name in ("x_hat", "z_hat", "chord", "ac"):
         assert any(
@@ -161,14 +162,14 @@ def test_flat_inputs_round_trip_and_kites_of_one_structure_share_a_program():
     # Another span, same structure: an equal layout, so no new program.
     other = wing(panels=10, dihedral_deg=4.0, span=14.0)
     r = awevsm.solve(kite, STATE)
-    size = aero._solve_flat.cache_size()
+    size = vsm_solve.solve_program.cache_size()
     r_other = awevsm.solve(other, STATE)
-    assert aero._solve_flat.cache_size() == size
-    assert _flat.pack((other, aero.known_geometry(other, opts)))[1] == layout
+    assert vsm_solve.solve_program.cache_size() == size
+    assert _flat.pack((other, geometry_cache.known_geometry(other, opts)))[1] == layout
     assert float(r_other.CL) > float(r.CL) + 1e-3  # larger aspect ratio: more lift slope
     # Another panel count: another layout.
     coarse = wing(panels=8, dihedral_deg=4.0)
-    assert _flat.pack((coarse, aero.known_geometry(coarse, opts)))[1] != layout
+    assert _flat.pack((coarse, geometry_cache.known_geometry(coarse, opts)))[1] != layout
     # Mixed dtypes are not packed.
     assert _flat.pack((jnp.zeros(3), jnp.zeros(2, dtype=jnp.int32))) is None
 
@@ -179,10 +180,10 @@ def test_body_wake_caches_the_whole_vortex_system():
     concrete solve takes it, Trefftz matrix included, from the cache (VortexSystem)
     and gives the one-pass numbers; the frozen solve shares the same matrices."""
     kite = wing(panels=10, dihedral_deg=4.0)
-    system = aero.known_geometry(kite, BODY)
-    assert isinstance(system, aero.VortexSystem) and system.matrices.shape == (70, 10)
+    system = geometry_cache.known_geometry(kite, BODY)
+    assert isinstance(system, induction.VortexSystem) and system.matrices.shape == (70, 10)
     cached = awevsm.solve(kite, STATE, BODY)
-    one_pass = aero.unpack(np.asarray(aero._solve_packed(kite, STATE, BODY)))
+    one_pass = result.unpack(np.asarray(vsm_solve.solve_packed(kite, STATE, BODY)))
     for a, b in zip(jax.tree_util.tree_leaves(cached), jax.tree_util.tree_leaves(one_pass), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
     assert abs(float(cached.CDi_ff)) > 1e-4 and int(cached.status.iterations) == 3
@@ -196,7 +197,7 @@ def test_body_wake_caches_the_whole_vortex_system():
     rows = np.array([0, 1, 2, 6, 4, 7])  # CL, CD, CY, Cl_s, Cm, Cn_s in pack's order
 
     def coefficients(a):
-        return aero.pack(aero._solve(kite, dataclasses.replace(s, alpha=a), BODY))[rows]
+        return result.pack(vsm_solve.solve_jitted(kite, dataclasses.replace(s, alpha=a), BODY))[rows]
 
     d_one = jax.jacfwd(coefficients)(0.09)
     np.testing.assert_allclose(d_cached, d_one, rtol=1e-10, atol=1e-12)

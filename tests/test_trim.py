@@ -5,7 +5,6 @@ compiled once per tether model (the thesis' form and the gravity form share one
 program, see ``trim._effective``).
 """
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -25,8 +24,7 @@ MAX_IT = 15
 
 
 def _small(kite, panels=(16, 8, 4)):
-    surfs = tuple(dataclasses.replace(s, panels=p) for s, p in zip(kite.spec.surfaces, panels, strict=True))
-    return dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
+    return kite.with_panels(panels)
 
 
 @pytest.fixture(scope="module")

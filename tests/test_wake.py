@@ -12,8 +12,7 @@ from conftest import wing
 
 import awevsm
 from awevsm.vsm import circulation as solver
-from awevsm.vsm import solve as aero
-from awevsm.vsm import wake
+from awevsm.vsm import induction, wake
 
 KITE = wing("tapered", span=8.0, root_chord=1.0, tip_chord=0.6, panels=6, dihedral_deg=8.0, sweep_deg=12.0)
 AB0 = jnp.array([0.1, 0.07])  # α, β [rad]
@@ -31,12 +30,12 @@ def _induced(ab, scale, options, fixed_path, rule):
     state = awevsm.State.create(alpha=ab[0], beta=ab[1], airspeed=15.0)
     panels = jax.tree_util.tree_map(lambda a: a * scale[0], PANELS)
     cp = panels.control_points(options.model)
-    fixed = aero._induction_fixed(KITE, panels, options, cp, True) if fixed_path else None
-    _, _, cp, aic, aic_ac = aero._vortex_system(KITE, state, options, panels, True, fixed)
+    fixed = induction.fixed_induction(KITE, panels, options, cp, True) if fixed_path else None
+    _, _, cp, aic, aic_ac = induction.assemble_induction(KITE, state, options, panels, True, fixed)
     # Γ ∝ scale² (Γ ∝ scale would make u = AIC Γ scale-invariant).
     gamma = (1.0 + 0.3 * jnp.cos(jnp.arange(panels.n))) * ab[0] * scale[0] ** 2
     if rule:
-        w_cp, w_ac = aero._wakes(KITE, panels, state, options, cp, fixed)
+        w_cp, w_ac = induction.wakes(KITE, panels, state, options, cp, fixed)
         u = (wake.induced(w_cp, aic, gamma), wake.induced(w_ac, aic_ac, gamma))
     else:
         u = (solver.induced(aic, gamma), solver.induced(aic_ac, gamma))

@@ -18,9 +18,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from awevsm.errors import InputError
+from awevsm.status import Status
 from awevsm.vsm.circulation import SolverOptions
 from awevsm.vsm.geometry import Kite
-from awevsm.vsm.solve import Result, solve
+from awevsm.vsm.result import Result
+from awevsm.vsm.solve import solve
 from awevsm.vsm.state import State
 
 __all__ = ["Sweep", "sweep_alpha"]
@@ -41,11 +43,17 @@ class Sweep:
             to another solution branch), ``"ramp"`` (the first point, reached from
             α = 0 in 1° warm-started steps because Γ = 0 failed) or ``"failed"`` (nothing converged; the
             result with the smallest residual is kept and flagged).
+        status: the points' :class:`~awevsm.status.Status`, fields of shape (n,).
     """
 
     alpha: np.ndarray
     results: tuple[Result, ...]
     start: tuple[str, ...]
+    status: Status | None = None
+
+    def __post_init__(self):
+        if self.status is None:
+            object.__setattr__(self, "status", _stacked_status(self.results))
 
     def _stack(self, name):
         return np.array([np.asarray(getattr(r, name)) for r in self.results])
@@ -60,7 +68,7 @@ class Sweep:
 
     def __getattr__(self, name):
         # CL, CD, CY, Cl, Cm, Cn, Cl_s, Cn_s, iterations … as (n,) numpy arrays.
-        if name.startswith("_") or name in ("alpha", "results", "start"):
+        if name.startswith("_") or name in ("alpha", "results", "start", "status"):
             raise AttributeError(name)
         if name in {f.name for f in dataclasses.fields(Result)} or name == "iterations":
             return self._stack(name)
@@ -69,6 +77,16 @@ class Sweep:
     def stacked(self) -> Result:
         """One :class:`~awevsm.vsm.solve.Result` whose arrays have a leading sweep axis."""
         return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *self.results)
+
+
+def _stacked_status(results) -> Status:
+    """The statuses of ``results`` as one :class:`Status` with fields of shape (n,)."""
+    return Status(
+        *(
+            np.array([np.asarray(getattr(r.status, f.name)) for r in results])
+            for f in dataclasses.fields(Status)
+        )
+    )
 
 
 def _solve_at(kite, state, options, alpha, gamma0):

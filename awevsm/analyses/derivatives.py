@@ -23,9 +23,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awevsm.status import Status
 from awevsm.vsm.circulation import SolverOptions
 from awevsm.vsm.geometry import Kite, reference_values
-from awevsm.vsm.solve import _solve, known_geometry, state_jacobian
+from awevsm.vsm.geometry_cache import known_geometry
+from awevsm.vsm.result import unpack
+from awevsm.vsm.solve import solve_jitted, state_jacobian
 from awevsm.vsm.state import State
 
 __all__ = ["Derivatives", "stability_derivatives", "STABILITY_OUTPUTS", "BODY_OUTPUTS", "INPUTS"]
@@ -41,7 +44,8 @@ class Derivatives:
     """Jacobians of the coefficients. ``stability`` and ``body`` are (6, 5 + n_c) arrays.
 
     Rows: :data:`STABILITY_OUTPUTS` / :data:`BODY_OUTPUTS`; columns: α, β, p̂, q̂, r̂, then
-    each control in the kite's order. Use :meth:`as_dict` for AVL names.
+    each control in the kite's order. Use :meth:`as_dict` for AVL names. ``status`` is
+    the :class:`~awevsm.status.Status` of the Γ solve at the state.
     """
 
     stability: jax.Array
@@ -49,8 +53,13 @@ class Derivatives:
     coefficients: dict
     Xnp: jax.Array
     static_margin: jax.Array
-    converged: jax.Array
+    status: Status
     controls: tuple[str, ...] = dataclasses.field(default=(), metadata=dict(static=True))
+
+    @property
+    def converged(self):
+        """Whether the Γ solve at the state converged (``status.converged``)."""
+        return self.status.converged
 
     def as_dict(self, axes: str = "stability") -> dict[str, float]:
         """``{"CLa": …, "Cnb": …, "CLd_elevator": …}`` as Python floats."""
@@ -92,7 +101,7 @@ def _derivatives_impl(kite: Kite, state: State, geometry, options: SolverOptions
     ref = reference_values(kite)
 
     def outputs(x):
-        r = _solve(kite, _with(state, x, n_c), options, geometry=geometry)
+        r = solve_jitted(kite, _with(state, x, n_c), options, geometry=geometry)
         q_s = 0.5 * state.rho * state.airspeed**2 * ref["area"]
         cx, cz = -r.force[0] / q_s, -r.force[2] / q_s
         return jnp.stack([r.CL, r.CD, r.CY, r.Cl_s, r.Cm, r.Cn_s, cx, cz, r.Cl, r.Cn]), r
@@ -106,20 +115,20 @@ def _derivatives_impl(kite: Kite, state: State, geometry, options: SolverOptions
     sm = -cma / cla
     xnp = ref["point"][0] + sm * ref["chord"]
     coef = {k: getattr(res, k) for k in ("CL", "CD", "CY", "Cl", "Cm", "Cn", "Cl_s", "Cn_s")}
-    return Derivatives(J_s, J_b, coef, xnp, sm, res.status.converged)
+    return Derivatives(J_s, J_b, coef, xnp, sm, res.status)
 
 
 _derivatives = jax.jit(_derivatives_impl, static_argnames=("options",))
 
-#: Rows of the packed result (``aero.pack``) for :data:`_ROWS` but CX, CZ, and the
-#: columns of the state vector (``aero.STATE_VECTOR``) for (α, β, p̂, q̂, r̂, controls).
+#: Rows of the packed result (``result.pack``) for :data:`_ROWS` but CX, CZ, and the
+#: columns of the state vector (``solve.STATE_VECTOR``) for (α, β, p̂, q̂, r̂, controls).
 _PACKED = {"CL": 0, "CD": 1, "CY": 2, "Cl": 3, "Cm": 4, "Cn": 5, "Cl_s": 6, "Cn_s": 7}
-_FX, _FZ, _CONVERGED = 12, 14, 9
+_FX, _FZ = 12, 14
 
 
 def _from_state_jacobian(packed, J, ref, state: State) -> Derivatives:
     """:class:`Derivatives` from the packed result, its Jacobian w.r.t. the state
-    vector and the reference values (``aero.state_jacobian``), on the host."""
+    vector and the reference values (``solve.state_jacobian``), on the host."""
     cols = [0, 1, 4, 5, 6, *range(7, J.shape[1])]
     q_s = 0.5 * float(state.rho) * float(state.airspeed) ** 2 * ref[0]
     Jc = J[:, cols]
@@ -131,7 +140,7 @@ def _from_state_jacobian(packed, J, ref, state: State) -> Derivatives:
     J_b = np.stack([rows[k] for k in ("CX", "CY", "CZ", "Cl", "Cm", "Cn")])
     sm = -J_s[4, 0] / J_s[0, 0]
     coef = {k: packed[i] for k, i in _PACKED.items()}
-    return Derivatives(J_s, J_b, coef, ref[3] + sm * ref[2], sm, packed[_CONVERGED] != 0)
+    return Derivatives(J_s, J_b, coef, ref[3] + sm * ref[2], sm, unpack(packed).status)
 
 
 def stability_derivatives(kite: Kite, state: State, options: SolverOptions = SolverOptions()) -> Derivatives:
@@ -144,7 +153,7 @@ def stability_derivatives(kite: Kite, state: State, options: SolverOptions = Sol
     rates, and the stability-axis rates p̂′, r̂′ are those rates in stability axes. Jitted once per kite
     structure and options. On a concrete kite and state the panels and the
     wake-independent parts of the induction matrices come from the cache of
-    :func:`awevsm.solve` (``aero.known_geometry``): 4–19 % faster at 31–200 panels.
+    :func:`awevsm.solve` (``geometry_cache.known_geometry``).
     """
     from awevsm.vsm.solve import check_inputs
 

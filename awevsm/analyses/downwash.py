@@ -31,7 +31,8 @@ from awevsm.errors import InputError
 from awevsm.vsm import vortex
 from awevsm.vsm.circulation import SolverOptions
 from awevsm.vsm.geometry import Kite, build_panels, edge_component, edge_left, panel_component, surface_slices
-from awevsm.vsm.solve import _solve, _wake_dir
+from awevsm.vsm.induction import wake_direction
+from awevsm.vsm.solve import solve_jitted
 from awevsm.vsm.state import State
 
 __all__ = ["induced_velocity", "downwash_angle", "rolled_up_downwash"]
@@ -53,18 +54,20 @@ def _mask(kite: Kite, surfaces) -> np.ndarray:
 
 @partial(jax.jit, static_argnames=("options", "surfaces", "core_cross"))
 def _induced(kite: Kite, state: State, points, options: SolverOptions, surfaces, core_cross):
-    res = _solve(kite, state, options)
+    res = solve_jitted(kite, state, options)
     panels = build_panels(kite)
     gamma = res.gamma * jnp.asarray(_mask(kite, surfaces))
     spec = kite.spec
     # Off-surface points: by default the plain field of the discrete vortices (the
     # within-surface core only). core_cross > 0 gives what another surface's control
     # point would see in the solve (AVL's smoothing of 2 strip widths).
-    u = vortex.induced_velocity(
-        points, panels, gamma, _wake_dir(state, options), options.core, options.filaments, edge_left(spec),
-        point_surface=np.full(points.shape[0], -1), panel_surface=panel_component(spec),
-        edge_surface=edge_component(spec), core_cross=core_cross,
+    lattice = vortex.Lattice.create(
+        panels, edge_left(spec), options.core, options.filaments, panel_component(spec), edge_component(spec),
+        core_cross,
     )  # fmt: skip
+    u = vortex.induced_velocity(
+        lattice, points, gamma, wake_direction(state, options), np.full(points.shape[0], -1)
+    )
     return u, res
 
 

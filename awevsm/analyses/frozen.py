@@ -25,20 +25,13 @@ from functools import partial
 
 import jax
 
-from awevsm.vsm.circulation import BATCHED, SolverOptions, chord_solve_batch, solve_gamma
+from awevsm.vsm.circulation import SolverOptions, chord_solve_batch, solve_gamma
 from awevsm.vsm.geometry import Kite
-from awevsm.vsm.solve import (
-    Result,
-    VortexSystem,
-    _check_body,
-    _loads,
-    _point_theta,
-    _static,
-    pack,
-    reference_inverse,
-    unpack,
-    vortex_system,
-)
+from awevsm.vsm.induction import VortexSystem, check_body_wake, vortex_system
+from awevsm.vsm.loads import loads_from_gamma
+from awevsm.vsm.problem import point_problem, problem_static
+from awevsm.vsm.result import Result, pack, unpack
+from awevsm.vsm.solve import reference_inverse
 from awevsm.vsm.state import State
 
 __all__ = ["FrozenSystem", "freeze", "solve_frozen"]
@@ -61,7 +54,7 @@ def freeze(kite: Kite, options: SolverOptions = SolverOptions(wake="body"), refe
     5°, V = 1 m/s; the Jacobian does not depend on the airspeed). Solves converge in
     the fewest steps near it.
     """
-    _check_body(options)
+    check_body_wake(options)
     if reference is None:
         reference = State.create(alpha=0.0873, airspeed=1.0)
     return _freeze(kite, reference, options)
@@ -79,7 +72,7 @@ def solve_frozen(
     """Solve ``kite`` at ``state`` on a vortex system from :func:`freeze` (same kite and
     options). Jitted; works under ``jax.vmap``, ``jax.grad`` and ``jax.jacfwd`` in the
     state. Concrete results are NumPy arrays, as for :func:`awevsm.solve`."""
-    _check_body(options)
+    check_body_wake(options)
     return unpack(_solve_frozen_packed(system, kite, state, options))
 
 
@@ -90,17 +83,17 @@ def _solve_frozen_packed(system: FrozenSystem, kite: Kite, state: State, options
 
 @partial(jax.jit, static_argnames=("options",))
 def _solve_frozen(system: FrozenSystem, kite: Kite, state: State, options: SolverOptions) -> Result:
-    static = _static(kite, options)
-    theta = _point_theta(kite, state, system.panels, system.ref, system.cp, system.aic)
-    one = {k: (v[None] if k in BATCHED else v) for k, v in theta.items()}  # a batch of one
+    static = problem_static(kite, options)
+    problem = point_problem(kite, state, system.panels, system.ref, system.cp, system.aic)
+    one = problem.with_batch_axis()
     g_chord, chord = chord_solve_batch(static, jax.lax.stop_gradient(one), system.j_inv)
     chord_one = jax.tree_util.tree_map(lambda x: x[0], chord)
-    gamma, status = solve_gamma(static, theta, jax.lax.stop_gradient(g_chord[0]), known=chord_one)
+    gamma, status = solve_gamma(static, problem, jax.lax.stop_gradient(g_chord[0]), known=chord_one)
     # Iterations: the chord steps plus the Newton steps after them (0 when converged).
     status = dataclasses.replace(status, iterations=status.iterations + chord.iterations[0])
     # The contiguous blocks of system.matrices are free slices; one product gives the
     # loads' induced velocities and the Trefftz drag (seven products otherwise).
-    return _loads(
-        kite, state, options, static, system.panels, system.ref, theta, system.aic_ac, gamma, status,
+    return loads_from_gamma(
+        kite, state, options, static, system.panels, system.ref, problem, system.aic_ac, gamma, status,
         stacked=system.matrices,
     )  # fmt: skip

@@ -43,7 +43,8 @@ from awevsm.errors import InputError
 from awevsm.memory import max_batch
 from awevsm.vsm.circulation import SolverOptions
 from awevsm.vsm.geometry import Kite
-from awevsm.vsm.solve import Result, _solve, reference_inverse, solve, solve_shared
+from awevsm.vsm.result import Result
+from awevsm.vsm.solve import reference_inverse, solve, solve_jitted, solve_shared
 from awevsm.vsm.state import State
 
 __all__ = ["sweep", "grid", "broadcast_states", "batch_shape", "resolve_devices", "DISTRIBUTIONS", "METHODS"]
@@ -195,7 +196,7 @@ def _effective_options(options: SolverOptions, devs: list) -> SolverOptions:
 
 def _vmapped(kite: Kite, states: State, params: dict, gamma0, options: SolverOptions) -> Result:
     def one(state, p, g0):
-        return _solve(kite.replace(**p) if p else kite, state, options, g0)
+        return solve_jitted(kite.replace(**p) if p else kite, state, options, g0)
 
     return jax.vmap(one)(states, params, gamma0)
 

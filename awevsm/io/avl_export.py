@@ -55,7 +55,8 @@ import numpy as np
 
 from awevsm.errors import InputError
 from awevsm.io.outputs import write_atomic
-from awevsm.vsm.geometry import Kite, SurfaceSpec, _explicit_sections, _parametric_sections, reference_values
+from awevsm.vsm.geometry import Kite, SurfaceSpec, reference_values
+from awevsm.vsm.panels import surface_sections
 
 __all__ = ["avl_text", "write_avl", "add_parser", "run"]
 
@@ -172,7 +173,7 @@ def avl_text(
         p = {k: np.asarray(v, dtype=float) for k, v in kite.params[spec.name].items()}
         controls = [c for c in kite.spec.controls if c.surface == spec.name]
         t = _stations(spec, controls)
-        sections = _parametric_sections if spec.kind == "parametric" else _explicit_sections
+        sections = surface_sections(spec)
         le, chord, twist = (np.asarray(v, dtype=float) for v in sections(spec, p, t, xp=np))
         chord = np.maximum(chord, 1e-3 * chord.max())  # AVL needs a non-zero tip chord
         foils = _section_airfoils(spec, t)

@@ -9,12 +9,12 @@ Mirrored surfaces need an even panel count (an edge on y = 0).
 
 import numpy as np
 
-from awevsm.vsm.geometry import _parametric_sections
+from awevsm.vsm.panels import parametric_sections
 
 
 def _sections(s, p, t, **extra):
     """AVL section dicts at the static stations t of surface s."""
-    le, chord, twist = (np.asarray(v) for v in _parametric_sections(s, p, t))
+    le, chord, twist = (np.asarray(v) for v in parametric_sections(s, p, t))
     chord = np.maximum(chord, 1e-3 * chord.max())  # AVL needs a non-zero tip chord
     return [
         dict(xle=float(le[i, 0]), yle=float(le[i, 1]), zle=float(le[i, 2]), chord=float(chord[i]),

@@ -26,19 +26,44 @@ from __future__ import annotations
 
 import dataclasses
 from functools import partial
+from typing import ClassVar, Literal, get_args
 
 import jax
 import jax.numpy as jnp
-import jax.scipy.linalg as jsl
 import numpy as np
 
 from awevsm._implicit import jvp_nonzero
 from awevsm._math import atan2, dot3, matvec3
 from awevsm.errors import InputError
+from awevsm.status import Status
 from awevsm.vsm import polars as _polars
 from awevsm.vsm import wake as _wake
+from awevsm.vsm.linalg import linear_solve, lu_factor, lu_solve
+from awevsm.vsm.polars import PolarSet
 
-__all__ = ["SolverOptions", "Status", "residual", "jacobian", "induced", "solve_gamma", "chord_solve_batch"]
+__all__ = [
+    "GammaProblem",
+    "LinearSolve",
+    "Model",
+    "WakeModel",
+    "GammaStatic",
+    "SolverOptions",
+    "chord_solve_batch",
+    "induced",
+    "jacobian",
+    "residual",
+    "residual_scale",
+    "solve_gamma",
+]
+
+
+#: The lifting-line model: control points at 3/4 chord with the 2-D self-term removed
+#: (VSM), or on the quarter-chord bound vortex (LLT).
+Model = Literal["VSM", "LLT"]
+#: The direction of the trailing legs: geometry x, or V∞.
+WakeModel = Literal["body", "freestream"]
+#: The dense linear solver: LAPACK's LU, or Gaussian elimination in ``jax.lax`` ops.
+LinearSolve = Literal["lu", "gauss"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,22 +94,22 @@ class SolverOptions:
             but it is slower on one device (docs/scale.md).
     """
 
-    model: str = "VSM"
+    model: Model = "VSM"
     filaments: int = 5
-    wake: str = "freestream"
+    wake: WakeModel = "freestream"
     core: float = 1e-3
     core_cross: float = 2.0
     tol: float = 1e-12
     max_iter: int = 60
     relax: float = 0.1
-    linear_solve: str = "lu"
+    linear_solve: LinearSolve = "lu"
 
     def __post_init__(self):
-        if self.model not in ("VSM", "LLT"):
+        if self.model not in get_args(Model):
             raise InputError("model", self.model, '"VSM" or "LLT"')
         if self.filaments not in (3, 5):
             raise InputError("filaments", self.filaments, "3 or 5")
-        if self.wake not in ("body", "freestream"):
+        if self.wake not in get_args(WakeModel):
             raise InputError("wake", self.wake, '"body" or "freestream"')
         if not (0.0 <= self.core < 1.0):
             raise InputError("core", self.core, "0 ≤ core < 1 (fraction of chord)")
@@ -96,23 +121,14 @@ class SolverOptions:
             raise InputError("max_iter", self.max_iter, "an integer ≥ 1")
         if not (0.0 < self.relax <= 1.0):
             raise InputError("relax", self.relax, "0 < relax ≤ 1")
-        if self.linear_solve not in ("lu", "gauss"):
+        if self.linear_solve not in get_args(LinearSolve):
             raise InputError("linear_solve", self.linear_solve, '"lu" or "gauss"')
 
 
-@jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
-class Status:
-    """Convergence status of a solve: flag, scaled residual ‖F‖∞/(V c), iterations."""
-
-    converged: jax.Array
-    residual: jax.Array
-    iterations: jax.Array
-
-
-@dataclasses.dataclass(frozen=True)
-class _Static:
-    """Hashable static data of the Γ problem (polar indices, options).
+class GammaStatic:
+    """Hashable static data of the Γ problem (polar indices, options): a ``jit`` static
+    argument next to the traced :class:`GammaProblem`.
 
     ``airfoil_index`` holds one airfoil index per panel, or an index pair per panel
     with ``airfoil_weight`` the spanwise blend weights (``geometry.airfoil_blend``).
@@ -124,22 +140,76 @@ class _Static:
 
     @property
     def index(self) -> np.ndarray:
+        """The airfoil indices as an int array, (N,) or (N, 2)."""
         return np.asarray(self.airfoil_index, dtype=int)
 
     @property
     def weight(self) -> np.ndarray | None:
+        """The blend weights (N,), or None without blending."""
         return np.asarray(self.airfoil_weight, dtype=float) if self.airfoil_weight else None
 
 
-def _target(static: _Static, U, theta):
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class GammaProblem:
+    """The traced data of the Γ problem F(Γ) = 0 of one operating point (a pytree).
+
+    Attributes:
+        aic: the induction matrix at the control points, three (N, N) components
+            ``(AIC_x, AIC_y, AIC_z)`` (``vortex.induction_components``, with the VSM
+            self-term).
+        x_hat, z_hat: (N, 3) chordwise and normal unit vectors of the sections.
+        chord: (N,) section chords [m].
+        polars: the kite's stacked airfoil tables.
+        v_cp: (N, 3) local freestream at the control points [m/s] (rotation included).
+        v_perp: (N,) ``|V_j × ŷ_j|``, the freestream in the section plane [m/s].
+        delta_cl: (N,) the controls' Δc_l per panel.
+        delta: (N,) flap deflection [rad] fed to the δ-polars, or None without polar
+            controls.
+        wake: with the wake along V∞, the :class:`awevsm.vsm.wake.Wake` that carries the
+            AIC's dependence on the wake direction (so that derivatives do not form
+            ∂AIC/∂ŵ); None with the wake along body x.
+
+    The fields in :attr:`BATCHED` depend on the flight state; a batch of states on one
+    vortex system (:func:`chord_solve_batch`) gives them a leading batch axis (B, …).
+    """
+
+    aic: tuple
+    x_hat: jax.Array
+    z_hat: jax.Array
+    chord: jax.Array
+    polars: PolarSet
+    v_cp: jax.Array
+    v_perp: jax.Array
+    delta_cl: jax.Array
+    delta: jax.Array | None = None
+    wake: _wake.Wake | None = None
+
+    #: The fields that differ between operating points on one vortex system.
+    BATCHED: ClassVar[tuple[str, ...]] = ("v_cp", "v_perp", "delta_cl", "delta")
+
+    @classmethod
+    def batch_axes(cls) -> GammaProblem:
+        """``in_axes`` for ``jax.vmap`` over a batched problem: 0 on :attr:`BATCHED`,
+        None elsewhere."""
+        return cls(**{f.name: (0 if f.name in cls.BATCHED else None) for f in dataclasses.fields(cls)})
+
+    def with_batch_axis(self) -> GammaProblem:
+        """The problem as a batch of one: :attr:`BATCHED` fields get a leading axis."""
+        return dataclasses.replace(
+            self, **{k: getattr(self, k)[None] for k in self.BATCHED if getattr(self, k) is not None}
+        )
+
+
+def _target(static: GammaStatic, U, problem: GammaProblem):
     """Γ that the polar asks for at relative velocities U (N,3), its U-gradient, α."""
-    x_hat, z_hat, chord, v_perp = theta["x_hat"], theta["z_hat"], theta["chord"], theta["v_perp"]
+    x_hat, z_hat, chord, v_perp = problem.x_hat, problem.z_hat, problem.chord, problem.v_perp
     ux = dot3(U, x_hat)
     uz = dot3(U, z_hat)
     alpha = atan2(uz, ux)
-    delta = theta.get("delta")  # flap deflection per panel (polar controls), or None
-    cl, dcl = _polars.lift_and_slope(theta["polars"], static.index, alpha, delta, static.weight)
-    cl = cl + theta["delta_cl"]
+    delta = problem.delta  # flap deflection per panel (polar controls), or None
+    cl, dcl = _polars.lift_and_slope(problem.polars, static.index, alpha, delta, static.weight)
+    cl = cl + problem.delta_cl
     u2 = ux * ux + uz * uz
     k = chord / v_perp
     target = 0.5 * k * u2 * cl
@@ -157,25 +227,25 @@ def induced(aic, gamma):
     return matvec3(aic, gamma)
 
 
-def _velocity(gamma, theta):
-    # With the wake along V∞, theta["wake"] carries the AIC's dependence on the wake
+def _velocity(gamma, problem):
+    # With the wake along V∞, problem.wake carries the AIC's dependence on the wake
     # direction so that derivatives do not form ∂AIC/∂ŵ (awevsm.vsm.wake).
-    wake = theta.get("wake")
+    wake = problem.wake
     if wake is None:
-        return theta["v_cp"] + induced(theta["aic"], gamma)
-    return theta["v_cp"] + _wake.induced(wake, theta["aic"], gamma)
+        return problem.v_cp + induced(problem.aic, gamma)
+    return problem.v_cp + _wake.induced(wake, problem.aic, gamma)
 
 
-def residual(static: _Static, gamma, theta):
+def residual(static: GammaStatic, gamma, problem):
     """F(Γ) (N,)."""
-    target, _, _ = _target(static, _velocity(gamma, theta), theta)
+    target, _, _ = _target(static, _velocity(gamma, problem), problem)
     return gamma - target
 
 
-def jacobian(static: _Static, gamma, theta):
+def jacobian(static: GammaStatic, gamma, problem):
     """Closed-form ∂F/∂Γ = I − G·AIC (N, N)."""
-    _, grad, _ = _target(static, _velocity(gamma, theta), theta)
-    return _jacobian_from_grad(grad, theta["aic"])
+    _, grad, _ = _target(static, _velocity(gamma, problem), problem)
+    return _jacobian_from_grad(grad, problem.aic)
 
 
 def _jacobian_from_grad(grad, aic):
@@ -187,98 +257,23 @@ def _jacobian_from_grad(grad, aic):
 _STEPS = np.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
 
 
-def gauss_lu_factor(A):
-    """LU factorisation with partial pivoting of A (n, n) in plain ``jax.lax`` ops.
-
-    Returns ``(lu, perm)``: ``lu`` packs the unit lower factor (below the diagonal) and
-    the upper factor; ``perm`` (n,) is the row order, ``A[perm] = L U``. The pivot of
-    column k is the first largest |entry| on or below the diagonal (LAPACK's choice).
-    One ``fori_loop`` over the columns, each step an O(n²) masked update; no LAPACK
-    custom call, so it is safe in programs sharded over several CPU devices.
-    """
-    n = A.shape[-1]
-    idx = jnp.arange(n)
-
-    def step(k, carry):
-        M, perm = carry
-        col = jax.lax.dynamic_index_in_dim(M, k, axis=1, keepdims=False)
-        p = jnp.argmax(jnp.where(idx >= k, jnp.abs(col), -1.0))
-        rk = jax.lax.dynamic_index_in_dim(M, k, axis=0, keepdims=False)
-        rp = M[p]
-        M = jnp.where((idx == k)[:, None], rp[None, :], jnp.where((idx == p)[:, None], rk[None, :], M))
-        perm = jnp.where(idx == k, perm[p], jnp.where(idx == p, perm[k], perm))
-        below = idx > k
-        col = jnp.where(idx == p, rk[k], jnp.where(idx == k, rp[k], col))  # column k after the swap
-        lk = jnp.where(below, col / rp[k], 0.0)
-        uk = jnp.where(idx > k, rp, 0.0)
-        M = jnp.where(below[:, None] & (idx == k)[None, :], lk[:, None], M - lk[:, None] * uk[None, :])
-        return M, perm
-
-    return jax.lax.fori_loop(0, n, step, (A, idx))
+def residual_scale(problem: GammaProblem):
+    """The residual's scale V_max c_max [m²/s]: the iteration stops at ‖F‖∞ / scale ≤ tol."""
+    vmax = jnp.max(jnp.sqrt(jnp.sum(problem.v_cp**2, -1)))
+    return vmax * jnp.max(problem.chord)
 
 
-def gauss_lu_solve(lu_perm, b):
-    """Solve ``A x = b`` (b (n,)) from :func:`gauss_lu_factor`'s ``(lu, perm)``."""
-    lu, perm = lu_perm
-    n = lu.shape[-1]
-    idx = jnp.arange(n)
-
-    def forward(k, y):  # unit lower triangle, column by column
-        lk = jax.lax.dynamic_index_in_dim(lu, k, axis=1, keepdims=False)
-        return y - jnp.where(idx > k, lk, 0.0) * y[k]
-
-    def backward(i, y):  # upper triangle, last column first
-        k = n - 1 - i
-        uk = jax.lax.dynamic_index_in_dim(lu, k, axis=1, keepdims=False)
-        xk = y[k] / uk[k]
-        return jnp.where(idx == k, xk, jnp.where(idx < k, y - uk * xk, y))
-
-    y = jax.lax.fori_loop(0, n, forward, b[perm])
-    return jax.lax.fori_loop(0, n, backward, y)
-
-
-def _lu_factor(options: SolverOptions, J):
-    if options.linear_solve == "gauss":
-        return gauss_lu_factor(J)
-    return jsl.lu_factor(J)
-
-
-def _lu_solve(options: SolverOptions, lu, b):
-    if options.linear_solve == "gauss":
-        return gauss_lu_solve(lu, b)
-    return jsl.lu_solve(lu, b)
-
-
-def _linear_solve(options: SolverOptions, J, b):
-    """x = J⁻¹ b for one right-hand side b (n,).
-
-    LAPACK factorises the augmented matrix [J | b]: P [J | b] = L [U | c] with
-    c = L⁻¹ P b, so x = U⁻¹ c is one triangular solve. ``jnp.linalg.solve`` also needs
-    the permutation P, which XLA:CPU builds from the pivots in a loop of n steps.
-    """
-    if options.linear_solve == "gauss":
-        return gauss_lu_solve(gauss_lu_factor(J), b)
-    n = J.shape[-1]
-    lu = jax.lax.linalg.lu(jnp.concatenate([J, b[:, None]], axis=1))[0]
-    return jsl.solve_triangular(lu[:, :n], lu[:, n], lower=False)
-
-
-def _scale(theta):
-    vmax = jnp.max(jnp.sqrt(jnp.sum(theta["v_cp"] ** 2, -1)))
-    return vmax * jnp.max(theta["chord"])
-
-
-def _newton(static: _Static, theta, gamma0):
+def _newton(static: GammaStatic, problem, gamma0):
     opts = static.options
-    scale = _scale(theta)
-    aic = theta["aic"]
+    scale = residual_scale(problem)
+    aic = problem.aic
     n = aic[0].shape[1]
     # One (3N, N) block for the products in the loop: three (N, N) operands would each
     # be copied to the product's layout every iteration.
     aic_cat = jnp.concatenate(aic, axis=0)
     # The velocity is linear in Γ, U(Γ + t s) = U(Γ) + t AIC s: the line search and the
     # fallback cost one product AIC [s, F] per iteration, not one per trial point.
-    target = jax.vmap(lambda U: _target(static, U, theta)[:2])
+    target = jax.vmap(lambda U: _target(static, U, problem)[:2])
 
     def cond(carry):
         g, f, U, G, k, done = carry
@@ -299,12 +294,12 @@ def _newton(static: _Static, theta, gamma0):
 
     def body(carry):
         g, f, U, G, k, _ = carry
-        step = _linear_solve(opts, _jacobian_from_grad(G, aic), -f)
+        step = linear_solve(opts, _jacobian_from_grad(G, aic), -f)
         w = jnp.transpose((aic_cat @ jnp.stack([step, f], axis=1)).reshape(3, n, 2), (1, 0, 2))  # (N, 3, 2)
         # The full Newton step first; the damped trials only where it fails the Armijo
         # test, which in attached flow is rare.
         g1, U1 = g + step, U + w[:, :, 0]
-        t1, G1, _ = _target(static, U1, theta)
+        t1, G1, _ = _target(static, U1, problem)
         f1 = g1 - t1
         phi0 = jnp.sum(f * f)
         phi1 = jnp.sum(f1 * f1)
@@ -317,10 +312,10 @@ def _newton(static: _Static, theta, gamma0):
         return g_new, f_new, U_new, G_new, k + 1, done
 
     if gamma0 is None:  # a cold start, Γ = 0: U = V (XLA would compute AIC·0)
-        gamma0, U0 = jnp.zeros(n), theta["v_cp"]
+        gamma0, U0 = jnp.zeros(n), problem.v_cp
     else:
-        U0 = theta["v_cp"] + (aic_cat @ gamma0).reshape(3, n).T
-    t0, G0, _ = _target(static, U0, theta)
+        U0 = problem.v_cp + (aic_cat @ gamma0).reshape(3, n).T
+    t0, G0, _ = _target(static, U0, problem)
     f0 = gamma0 - t0
     done0 = jnp.max(jnp.abs(f0)) / scale <= opts.tol
     g, f, _, _, k, _ = jax.lax.while_loop(cond, body, (gamma0, f0, U0, G0, jnp.asarray(0), done0))
@@ -330,51 +325,48 @@ def _newton(static: _Static, theta, gamma0):
     return g, jnp.stack([conv.astype(g.dtype), res, k.astype(g.dtype)])
 
 
-def _newton_unless_converged(static: _Static, theta, gamma0, known):
+def _newton_unless_converged(static: GammaStatic, problem, gamma0, known):
     """Newton from ``gamma0``, unless ``known = [converged, residual]`` says that
     ``gamma0`` already is a root (a chord iteration found it): then no kernel of the
     iteration runs, not even the residual and Jacobian it would start from."""
     done = jnp.stack([jnp.ones_like(known[1]), known[1], jnp.zeros_like(known[1])])
-    return jax.lax.cond(known[0] > 0.5, lambda: (gamma0, done), lambda: _newton(static, theta, gamma0))
+    return jax.lax.cond(known[0] > 0.5, lambda: (gamma0, done), lambda: _newton(static, problem, gamma0))
 
 
 @partial(jax.custom_jvp, nondiff_argnums=(0,))
-def _root(static: _Static, theta, gamma0, known):
+def _root(static: GammaStatic, problem, gamma0, known):
     """Γ solving F(Γ) = 0 from ``gamma0``; ``known``: None, or the [converged, residual]
     of ``gamma0`` (see :func:`solve_gamma`)."""
     if known is None:
-        return _newton(static, theta, gamma0)
-    return _newton_unless_converged(static, theta, gamma0, known)
+        return _newton(static, problem, gamma0)
+    return _newton_unless_converged(static, problem, gamma0, known)
 
 
 def _root_jvp(static, primals, tangents):
-    theta, gamma0, known = primals
-    dtheta = tangents[0]
-    gamma, aux = _root(static, theta, gamma0, known)
-    # Symbolic zeros: the entries of theta that do not move (the geometry, in a
+    problem, gamma0, known = primals
+    dproblem = tangents[0]
+    gamma, aux = _root(static, problem, gamma0, known)
+    # Symbolic zeros: the fields of the problem that do not move (the geometry, in a
     # derivative with respect to the state) are held constant in ∂F/∂θ·dθ.
-    dF = jvp_nonzero(lambda th: residual(static, gamma, th), theta, dtheta)
+    dF = jvp_nonzero(lambda pr: residual(static, gamma, pr), problem, dproblem)
     if dF is None:
         return (gamma, aux), (jnp.zeros_like(gamma), jnp.zeros_like(aux))
-    lu = _lu_factor(static.options, jacobian(static, gamma, theta))
-    dgamma = -_lu_solve(static.options, lu, dF)
+    lu = lu_factor(static.options, jacobian(static, gamma, problem))
+    dgamma = -lu_solve(static.options, lu, dF)
     return (gamma, aux), (dgamma, jnp.zeros_like(aux))
 
 
 _root.defjvp(_root_jvp, symbolic_zeros=True)
 
 
-#: Entries of the Γ problem that differ between operating points on one vortex system.
-BATCHED = ("v_cp", "v_perp", "delta_cl", "delta")
-
 #: Iteration limit of :func:`chord_solve_batch`.
 CHORD_MAX_ITER = 40
 
 
-def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
+def chord_solve_batch(static: GammaStatic, problem: GammaProblem, j_inv, gamma0=None):
     """Solve F_b(Γ_b) = 0 for a batch b = 1…B that shares one induction matrix.
 
-    ``theta`` is as in :func:`solve_gamma`, but its :data:`BATCHED` entries carry a
+    ``problem`` is as in :func:`solve_gamma`, but its :attr:`GammaProblem.BATCHED` fields carry a
     leading batch axis (B, …). The chord iteration ``Γ_b ← Γ_b − J_ref⁻¹ F_b(Γ_b)``
     uses one inverse Jacobian ``j_inv`` (N, N) for every point and step, so a step is
     four (N, N)·(N, B) matrix products for the whole batch, instead of one LU
@@ -391,11 +383,11 @@ def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
     :func:`solve_gamma`.
     """
     opts = static.options
-    aic = theta["aic"]
-    axes = {k: (0 if k in BATCHED else None) for k in theta}
+    aic = problem.aic
+    axes = GammaProblem.batch_axes()
     target = jax.vmap(lambda U, th: _target(static, U, th)[0], in_axes=(0, axes))
-    scale = jax.vmap(_scale, in_axes=(axes,))(theta)
-    b, n = theta["v_cp"].shape[:2]
+    scale = jax.vmap(residual_scale, in_axes=(axes,))(problem)
+    b, n = problem.v_cp.shape[:2]
     g0 = jnp.zeros((b, n)) if gamma0 is None else jnp.broadcast_to(gamma0, (b, n))
     tol_stop = max(opts.tol * 1e-2, 1e-15)
 
@@ -404,8 +396,8 @@ def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
     aic_cat = jnp.concatenate(aic, axis=0)
 
     def residual_b(g):
-        U = theta["v_cp"] + jnp.transpose((aic_cat @ g.T).reshape(3, n, b), (2, 1, 0))
-        f = g - target(U, theta)
+        U = problem.v_cp + jnp.transpose((aic_cat @ g.T).reshape(3, n, b), (2, 1, 0))
+        f = g - target(U, problem)
         return f, jnp.max(jnp.abs(f), axis=-1) / scale
 
     def cond(c):
@@ -433,21 +425,20 @@ def chord_solve_batch(static: _Static, theta: dict, j_inv, gamma0=None):
         cond, body, (g0, f0, res0, active0, jnp.asarray(0), jnp.zeros(b, dtype=jnp.int32))
     )
     conv = (res <= opts.tol) & jnp.all(jnp.isfinite(g), axis=-1)
-    return g, Status(conv, res, it)
+    # A point that stops unconverged below the limit was hopeless or kept failing: "stalled".
+    return g, Status.create(conv, res, it, CHORD_MAX_ITER)
 
 
-def solve_gamma(static: _Static, theta: dict, gamma0=None, known: Status | None = None):
-    """Solve F(Γ) = 0. Returns ``(gamma, Status)``; differentiable in ``theta``.
+def solve_gamma(static: GammaStatic, problem: GammaProblem, gamma0=None, known: Status | None = None):
+    """Solve F(Γ) = 0. Returns ``(gamma, Status)``; differentiable in ``problem``.
 
     ``known``: the status of ``gamma0`` from another method on the same residual
     (``chord_solve_batch``); where it says converged, Newton is skipped and that status
     (with 0 iterations) returned. The derivative rule is the same either way.
 
-    ``theta`` holds ``v_cp`` (N,3) local freestream at the control points, ``aic``
-    the induction matrix as three (N, N) components ``(AIC_x, AIC_y, AIC_z)``
-    (``vortex.induction_components``), ``x_hat``, ``z_hat`` (N,3), ``chord`` (N,), ``v_perp`` = |V_j × ŷ_j| (N,),
-    ``delta_cl`` (N,), ``polars`` and optionally ``delta`` (N,), the flap deflection
-    [rad] fed to the δ-polars.
+    ``problem``: the :class:`GammaProblem` of one operating point. The status's reason
+    (:data:`awevsm.status.REASONS`) is ``converged``, ``nonfinite`` (the residual became
+    NaN or infinite) or ``max_iter``; Newton has no other stop.
     """
     k = None
     if known is not None:
@@ -456,6 +447,6 @@ def solve_gamma(static: _Static, theta: dict, gamma0=None, known: Status | None 
         k = jax.lax.stop_gradient(
             jnp.stack([jnp.asarray(known.converged, float), jnp.asarray(known.residual, float)])
         )
-    gamma, aux = _root(static, theta, None if gamma0 is None else jax.lax.stop_gradient(gamma0), k)
+    gamma, aux = _root(static, problem, None if gamma0 is None else jax.lax.stop_gradient(gamma0), k)
     aux = jax.lax.stop_gradient(aux)
-    return gamma, Status(aux[0] > 0.5, aux[1], aux[2].astype(jnp.int32))
+    return gamma, Status.create(aux[0] > 0.5, aux[1], aux[2].astype(jnp.int32), static.options.max_iter)

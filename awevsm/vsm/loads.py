@@ -24,9 +24,19 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from awevsm._math import cross3, dot3
+from awevsm._math import atan2, cross3, dot3
+from awevsm.vsm import polars as _polars
+from awevsm.vsm import vortex
+from awevsm.vsm import wake as _wake
+from awevsm.vsm.circulation import induced
+from awevsm.vsm.controls import control_effects
+from awevsm.vsm.geometry import Kite
+from awevsm.vsm.induction import kite_lattice, wake_direction
+from awevsm.vsm.parasitic import parasitic_loads
+from awevsm.vsm.result import Result
+from awevsm.vsm.state import local_wind
 
-__all__ = ["panel_forces", "coefficients", "rotation_cm"]
+__all__ = ["panel_forces", "coefficients", "rotation_cm", "loads_from_gamma"]
 
 
 def rotation_cm(panels, omega, u_cp):
@@ -102,3 +112,71 @@ def coefficients(force, moment, alpha, beta, q_inf, ref):
     ])  # fmt: skip
     v = jnp.sum(a * jnp.concatenate([force, moment])[None, :], axis=1) / (q_inf * S)
     return {k: v[i] for i, k in enumerate(COEFFICIENTS)}
+
+
+def loads_from_gamma(
+    kite, state, options, static, panels, ref, problem, aic_ac, gamma, status, stacked=None, wake_ac=None
+) -> Result:
+    """Section and total loads, coefficients and the far-field drag from a solved Γ.
+
+    ``stacked`` (7N, N): the induction matrices at the control points and at the
+    aerodynamic centres and the Trefftz drag matrix in one block
+    (:attr:`VortexSystem.matrices`), for one product instead of seven. ``wake_ac`` and
+    ``problem.wake``: see :func:`prepare_solve`.
+    """
+    if stacked is None:
+        wake_cp = problem.wake
+        w_cp = induced(problem.aic, gamma) if wake_cp is None else _wake.induced(wake_cp, problem.aic, gamma)
+        w_ac = induced(aic_ac, gamma) if wake_ac is None else _wake.induced(wake_ac, aic_ac, gamma)
+        q_gamma = None
+    else:
+        n = gamma.shape[0]
+        w = stacked @ gamma
+        w_cp, w_ac, q_gamma = w[: 3 * n].reshape(3, n).T, w[3 * n : 6 * n].reshape(3, n).T, w[6 * n :]
+    u_cp = problem.v_cp + w_cp
+    alpha_cp = atan2(dot3(u_cp, panels.z_hat), dot3(u_cp, panels.x_hat))
+    cl, cd, cm = _polars.evaluate(kite.polars, static.index, alpha_cp, problem.delta, static.weight)
+    cl = cl + problem.delta_cl
+    _, dcm, _ = control_effects(kite, state)
+    if dcm is not None:
+        cm = cm + dcm
+
+    # LLT: the control points are the aerodynamic centres (and no self-term was added).
+    cd0 = _surface_cd0(kite)
+    if cd0 is not None:
+        cd = cd + cd0
+    u_ac = local_wind(panels.ac, state, ref) + w_ac
+    # The rotation's chordwise normalwash gradient: its lift is the control point's,
+    # its quarter-chord moment is added here (loads.rotation_cm; LLT too).
+    cm = cm + rotation_cm(panels, state.omega(ref["span"], ref["chord"]), u_cp)
+    f, m_sec = panel_forces(panels, gamma, u_ac, u_cp, cd, cm, state.rho)
+    force = jnp.sum(f, axis=0)
+    moment = jnp.sum(cross3(panels.ac - ref["point"][None, :], f) + m_sec, axis=0)
+    q_inf = 0.5 * state.rho * state.airspeed**2
+    items = parasitic_loads(kite.spec.parasitic, kite.params, state, ref)
+    if items is None:
+        cd_parasitic = jnp.zeros_like(q_inf)
+    else:
+        force, moment = force + items[0], moment + items[1]
+        cd_parasitic = coefficients(items[0], items[1], state.alpha, state.beta, q_inf, ref)["CD"]
+    coef = coefficients(force, moment, state.alpha, state.beta, q_inf, ref)
+    if q_gamma is None:
+        d_ff = vortex.trefftz_drag(kite_lattice(kite, panels, options), gamma, wake_direction(state, options))
+    else:
+        d_ff = -0.5 * jnp.sum(gamma * q_gamma)
+    cdi_ff = state.rho * d_ff / (q_inf * ref["area"])
+    return Result(
+        **coef, CDi_ff=cdi_ff, force=force, moment=moment, gamma=gamma, alpha_eff=alpha_cp, cl=cl,
+        ac=panels.ac, status=status, CD_parasitic=cd_parasitic,
+    )  # fmt: skip
+
+
+def _surface_cd0(kite: Kite):
+    """(N,) the surfaces' ``cd0`` (skin friction a polar misses) per panel, or None when
+    no surface has one."""
+    surfaces = kite.spec.surfaces
+    if not any("cd0" in kite.params[s.name] for s in surfaces):
+        return None
+    return jnp.concatenate([
+        jnp.broadcast_to(kite.params[s.name].get("cd0", 0.0), (s.panels,)) for s in surfaces
+    ])  # fmt: skip

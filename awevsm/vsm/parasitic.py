@@ -4,7 +4,7 @@ Each item of the kite file's ``[[parasitic]]`` array (docs/kite-format.md) is a 
 area ``C_D·A`` [m²] (given as ``cda``, or as ``cd`` times its own reference ``area``)
 acting at a point ``r_i`` (geometry axes: x aft, y right, z up). Its force follows the
 local relative wind at that point, the same wind the panels see
-(``aero._local_wind``):
+(``state.local_wind``):
 
     v_i = V∞ − ω × (r_i − r_ref),     D_i = ½ ρ |v_i|² (C_D A)_i f_i(α_i),
     F_i = D_i v_i / |v_i|,            M = Σ (r_i − r_ref) × F_i,

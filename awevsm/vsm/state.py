@@ -17,10 +17,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awevsm._math import cross3
 from awevsm.checks import RANGES
 from awevsm.errors import InputError
 
-__all__ = ["State"]
+__all__ = ["State", "local_wind"]
 
 
 def _read_only(x: np.ndarray) -> np.ndarray:
@@ -91,9 +92,8 @@ class State:
         """Build a state from Python numbers, checking them (raises :class:`InputError`).
 
         Concrete inputs give NumPy leaves (``np.float64`` scalars, read-only float64
-        arrays), made and checked on the host in a few µs; ``jnp.asarray`` would
-        dispatch a small XLA program per leaf (about 1 ms for the six on this
-        project's machine, several solves' worth). Traced inputs (inside ``jit``,
+        arrays), made and checked on the host; ``jnp.asarray`` would dispatch a small
+        XLA program per leaf, more than a solve costs. Traced inputs (inside ``jit``,
         ``vmap``, ``grad``) give traced leaves.
         """
         values = (alpha, beta, airspeed, rho, rates, controls)
@@ -165,3 +165,10 @@ class State:
         p, q, r = self.rates[0], self.rates[1], self.rates[2]
         two_v = 2 * self.airspeed
         return jnp.stack([-p * two_v / span, q * two_v / chord, -r * two_v / span])
+
+
+def local_wind(points, state: State, ref):
+    """The local relative wind (M, 3) at points (M, 3) [m]: V∞ − ω × (r − r_ref), with
+    ω the body rates scaled by the reference span and chord (:meth:`State.omega`)."""
+    omega = state.omega(ref["span"], ref["chord"])
+    return state.velocity[None, :] - cross3(omega[None, :], points - ref["point"][None, :])

@@ -3,7 +3,7 @@
 Every kernel returns the velocity induced per unit circulation (Γ = 1) and is written
 for broadcasting: points of shape (M, 1) against filaments of shape (1, N) give (M, N)
 with no Python loop. Kernels work on separate x, y, z components, which XLA fuses
-into one loop (about 3× faster here than stacked (…, 3) arrays with ``jnp.cross``).
+into one loop (faster than stacked (…, 3) arrays with ``jnp.cross``).
 
 Core model (smooth, no branches). With ``r1 = P − A``, ``r2 = P − B``, ``r0 = B − A``
 and a core radius δ, a straight segment induces
@@ -29,12 +29,16 @@ filaments or (edge → ∞) for 3, and ``AIC[:, i] = bound_i + E_{i+1} − E_i``
 
 from __future__ import annotations
 
+import dataclasses
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 
 from awevsm.vsm.geometry import Panels
 
 __all__ = [
+    "Lattice",
     "segment",
     "semi_infinite",
     "induction_components",
@@ -47,6 +51,69 @@ __all__ = [
 
 _INV_FOUR_PI = 1.0 / (4.0 * np.pi)
 _EPS2 = 1e-30
+
+
+def _static_tuple(x):
+    return None if x is None else tuple(int(i) for i in np.asarray(x))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Lattice:
+    """The vortex lattice of a kite: its horseshoes' geometry and how they are cored.
+
+    A pytree: ``panels`` is traced, the rest static metadata (tuples, hashable).
+
+    Attributes:
+        panels: the panels (:class:`~awevsm.vsm.geometry.Panels`): bound-vortex ends
+            ``A``, ``B`` (N, 3), trailing-edge points ``A_te``, ``B_te`` (N, 3), the
+            panel edges ``edges``, ``edges_te`` (E, 3) where the trailing filaments are
+            shed, chords and widths (N,) and (E,) for the cores.
+        left: (N,) index of each horseshoe's left edge (A) in ``panels.edges``; the
+            right edge (B) is ``left + 1`` (``geometry.edge_left``).
+        core: core radius as a fraction of the panel chord (bound vortices) and of the
+            edge chord (trailing filaments).
+        filaments: 3 (∞ → A → B → ∞) or 5 (∞ → A_te → A → B → B_te → ∞).
+        panel_surface: (N,) component number of each panel, or None
+            (``geometry.panel_component``).
+        edge_surface: (E,) component number of each edge, or None.
+        core_cross: extra core, in strip widths of the shedding panel, for filaments
+            seen from another component (0: none; needs the component numbers).
+    """
+
+    panels: Panels
+    left: tuple = dataclasses.field(metadata=dict(static=True))
+    core: float = dataclasses.field(metadata=dict(static=True))
+    filaments: int = dataclasses.field(default=5, metadata=dict(static=True))
+    panel_surface: tuple | None = dataclasses.field(default=None, metadata=dict(static=True))
+    edge_surface: tuple | None = dataclasses.field(default=None, metadata=dict(static=True))
+    core_cross: float = dataclasses.field(default=0.0, metadata=dict(static=True))
+
+    @classmethod
+    def create(
+        cls, panels: Panels, left, core: float, filaments: int = 5, panel_surface=None, edge_surface=None,
+        core_cross: float = 0.0,
+    ) -> Lattice:  # fmt: skip
+        """A lattice from arrays of static indices (converted to tuples)."""
+        return cls(
+            panels, _static_tuple(left), float(core), int(filaments), _static_tuple(panel_surface),
+            _static_tuple(edge_surface), float(core_cross),
+        )  # fmt: skip
+
+    @property
+    def left_index(self) -> np.ndarray:
+        """``left`` as an int array (N,)."""
+        return np.asarray(self.left, dtype=int)
+
+    @property
+    def panel_surfaces(self) -> np.ndarray | None:
+        """``panel_surface`` as an int array (N,), or None."""
+        return None if self.panel_surface is None else np.asarray(self.panel_surface, dtype=int)
+
+    @property
+    def edge_surfaces(self) -> np.ndarray | None:
+        """``edge_surface`` as an int array (E,), or None."""
+        return None if self.edge_surface is None else np.asarray(self.edge_surface, dtype=int)
 
 
 def segment(p, a, b, delta):
@@ -103,19 +170,7 @@ def _edge_sides(left: np.ndarray):
     return (lambda x: side(x, 0)), (lambda x: side(x, 1))
 
 
-def induction_components(
-    points,
-    panels: Panels,
-    wake_dir,
-    core: float,
-    filaments: int,
-    left: np.ndarray,
-    point_surface: np.ndarray | None = None,
-    panel_surface: np.ndarray | None = None,
-    edge_surface: np.ndarray | None = None,
-    core_cross: float = 0.0,
-    skip_own_bound=False,
-):
+def induction_components(lattice: Lattice, points, wake_dir, point_surface=None, skip_own_bound=False):
     """The induction matrix as three (M, N) arrays ``(AIC_x, AIC_y, AIC_z)``.
 
     ``AIC_k[j, i]`` is the k-component of the velocity at ``points[j]`` per unit Γ on
@@ -123,40 +178,27 @@ def induction_components(
     contiguous matrix for the products ``AIC_k Γ``, and XLA evaluates the three in one
     loop that shares the norms and core factors (stacking them in a trailing axis of 3
     makes it recompute those per component). See :func:`induction_matrix` for the
-    arguments; ``skip_own_bound`` may also be a static (M, N) boolean mask of the
-    (point, horseshoe) pairs whose bound vortex is dropped.
+    arguments (``point_surface``: the static (M,) component numbers of the points, for
+    the cross-component cores); ``skip_own_bound`` may also be a static (M, N) boolean
+    mask of the (point, horseshoe) pairs whose bound vortex is dropped.
 
     Equal to rounding to :func:`induction_from_fixed` of :func:`induction_fixed`.
     Here each edge's trailing system (leg and semi-infinite filament) is summed
-    before it enters the two horseshoes that share it: ``jax.jacfwd`` through the
-    matrix measured 10–24 % faster at 100–200 panels than with the two-part sum.
+    before it enters the two horseshoes that share it, which ``jax.jacfwd`` through the
+    matrix differentiates faster than the two-part sum.
     """
-    bound, origin, leg, d2_edge = _parts(
-        points, panels, core, filaments, left, point_surface, panel_surface, edge_surface, core_cross,
-        skip_own_bound,
-    )  # fmt: skip
-    gl, gr = _edge_sides(np.asarray(left))
-    trail = _semi(*origin, tuple(wake_dir[i] for i in range(3)), d2_edge)
+    bound, origin, leg, d2_edge = _parts(lattice, points, point_surface, skip_own_bound)
+    gl, gr = _edge_sides(lattice.left_index)
+    trail = semi_from_origin(*origin, tuple(wake_dir[i] for i in range(3)), d2_edge)
     if leg is not None:
         trail = tuple(leg[i] + trail[i] for i in range(3))
     # Each edge's trailing system is shared by two horseshoes. XLA fuses it into both
     # uses, so it is evaluated twice per (point, panel); forcing it into memory
-    # (awevsm._xla.materialize) measured slower at 100 panels.
+    # (awevsm._xla.materialize) is slower.
     return tuple(bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3))
 
 
-def induction_fixed(
-    points,
-    panels: Panels,
-    core: float,
-    filaments: int,
-    left: np.ndarray,
-    point_surface: np.ndarray | None = None,
-    panel_surface: np.ndarray | None = None,
-    edge_surface: np.ndarray | None = None,
-    core_cross: float = 0.0,
-    skip_own_bound=False,
-):
+def induction_fixed(lattice: Lattice, points, point_surface=None, skip_own_bound=False):
     """The part of the induction matrix that does not depend on the wake direction.
 
     Returns ``(bound, origin, d2_edge)``: ``bound``, three (M, N) arrays, holds the
@@ -168,30 +210,18 @@ def induction_fixed(
     direction (:func:`induction_from_fixed`), so a solve whose geometry is fixed can
     build this once. Arguments as :func:`induction_components`.
     """
-    bound, origin, leg, d2_edge = _parts(
-        points, panels, core, filaments, left, point_surface, panel_surface, edge_surface, core_cross,
-        skip_own_bound,
-    )  # fmt: skip
+    bound, origin, leg, d2_edge = _parts(lattice, points, point_surface, skip_own_bound)
     if leg is not None:
-        gl, gr = _edge_sides(np.asarray(left))
+        gl, gr = _edge_sides(lattice.left_index)
         bound = tuple(bound[i] + gr(leg[i]) - gl(leg[i]) for i in range(3))
     return bound, origin, d2_edge
 
 
-def _parts(
-    points,
-    panels,
-    core,
-    filaments,
-    left,
-    point_surface,
-    panel_surface,
-    edge_surface,
-    core_cross,
-    skip_own_bound,
-):
+def _parts(lattice: Lattice, points, point_surface, skip_own_bound):
     """Bound vortices (M, N), the semi-infinite filaments' ``origin = (r, u)``, the
     per-edge legs to the trailing edge (M, E) or None (3 filaments), edge cores δ²."""
+    panels, core, filaments, core_cross = lattice.panels, lattice.core, lattice.filaments, lattice.core_cross
+    panel_surface = lattice.panel_surfaces
     if filaments not in (3, 5):
         raise ValueError(f"filaments must be 3 or 5, got {filaments!r}")
     # Squared cores; the kernels only need δ².
@@ -199,8 +229,8 @@ def _parts(
     if point_surface is not None and core_cross > 0.0:
         cross_b = jnp.asarray(np.asarray(point_surface)[:, None] != np.asarray(panel_surface)[None, :])
         d2_bound = d2_bound + jnp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0)
-    d2_edge = _edge_core2(panels, core, point_surface, edge_surface, core_cross)
-    left = np.asarray(left)
+    d2_edge = _edge_core2(lattice, point_surface)
+    left = lattice.left_index
     # Point-to-edge vectors and their unit vectors are computed once per (point, edge)
     # and shared by the bound vortices (A, B are edges) and the trailing legs.
     r, u = _to_points(points, panels.edges)
@@ -218,8 +248,14 @@ def _parts(
     return bound, (rt, ut), _seg(r, u, rt, ut, leg0, d2_edge), d2_edge
 
 
-def _edge_core2(panels, core, point_surface, edge_surface, core_cross):
+def _edge_core2(lattice: Lattice, point_surface):
     """Squared cores of the trailing filaments, (1, E), or (M, E) with cross cores."""
+    panels, core, edge_surface, core_cross = (
+        lattice.panels,
+        lattice.core,
+        lattice.edge_surfaces,
+        lattice.core_cross,
+    )
     d2_edge = ((core * panels.edge_chord) ** 2)[None, :]
     if point_surface is not None and core_cross > 0.0:
         cross_e = jnp.asarray(np.asarray(point_surface)[:, None] != np.asarray(edge_surface)[None, :])
@@ -237,31 +273,24 @@ def _to_points(points, ends):
     return r, (r[0] * inv, r[1] * inv, r[2] * inv)
 
 
-def semi_origins(
-    points,
-    panels: Panels,
-    core: float,
-    filaments: int,
-    point_surface: np.ndarray | None = None,
-    edge_surface: np.ndarray | None = None,
-    core_cross: float = 0.0,
-):
+def semi_origins(lattice: Lattice, points, point_surface=None):
     """``(r, u, d2_edge)`` of the semi-infinite filaments seen from ``points``: the
     vectors from their origins (the trailing edge, or the edges for 3 filaments) and
     their unit vectors, 3-tuples of (M, E), and their squared cores, as
     :func:`induction_fixed` holds them (``origin`` and ``d2_edge``)."""
-    ends = panels.edges if filaments == 3 else panels.edges_te
+    panels = lattice.panels
+    ends = panels.edges if lattice.filaments == 3 else panels.edges_te
     r, u = _to_points(points, ends)
-    return r, u, _edge_core2(panels, core, point_surface, edge_surface, core_cross)
+    return r, u, _edge_core2(lattice, point_surface)
 
 
-def induction_from_fixed(fixed, wake_dir, left: np.ndarray):
+def induction_from_fixed(lattice: Lattice, fixed, wake_dir):
     """``(AIC_x, AIC_y, AIC_z)`` from :func:`induction_fixed`'s parts and the wake
     direction d (3,): the semi-infinite filaments along d added to ``bound``."""
     bound, (r, u), d2_edge = fixed
-    gl, gr = _edge_sides(np.asarray(left))
+    gl, gr = _edge_sides(lattice.left_index)
     d = tuple(wake_dir[i] for i in range(3))
-    sm = _semi(r, u, d, d2_edge)
+    sm = semi_from_origin(r, u, d, d2_edge)
     return tuple(bound[i] + gr(sm[i]) - gl(sm[i]) for i in range(3))
 
 
@@ -277,8 +306,10 @@ def _seg(r1, u1, r2, u2, r0, d2):
     return cx * k, cy * k, cz * k
 
 
-def _semi(r1, u1, d, d2):
-    """``semi_infinite`` from the point-to-origin vector r and its unit vector u."""
+def semi_from_origin(r1, u1, d, d2):
+    """:func:`semi_infinite` from the point-to-origin vectors r and their unit vectors u
+    (3-tuples of (M, E)), the direction d (3-tuple) and the squared cores d2 ((1, E) or
+    (M, E)): three (M, E) components."""
     cx = d[1] * r1[2] - d[2] * r1[1]
     cy = d[2] * r1[0] - d[0] * r1[2]
     cz = d[0] * r1[1] - d[1] * r1[0]
@@ -295,7 +326,7 @@ def semi_turn(r1, u1, d, frame, d2, g):
     """(2, M, 3): Σ_e g_e ∂S_e/∂d·e_k, the change of the velocity of the semi-infinite
     filaments along d (3,) with strengths g (E,) when d turns along e_k = ``frame[k]``.
 
-    ``r1, u1`` (3-tuples of (M, E)) and ``d2`` as :func:`_semi` takes them. With
+    ``r1, u1`` (3-tuples of (M, E)) and ``d2`` as :func:`semi_from_origin` takes them. With
     c = d × r, Q = |c|⁴ + δ⁴ and k = (1 + d·u)/(4π √Q), S = k c and
 
         ∂S·e = k (e × r) + c [(e·u)/(4π √Q) − 2 k |c|² (c·(e × r)) / Q].
@@ -320,12 +351,12 @@ def semi_turn(r1, u1, d, frame, d2, g):
     return jnp.stack([t @ g for t in parts], axis=-1).reshape(parts[0].shape[0], 2, 3).transpose(1, 0, 2)
 
 
-def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: int, left: np.ndarray, **kw):
+def induction_matrix(lattice: Lattice, points, wake_dir, point_surface=None, skip_own_bound=False):
     """AIC[j, i, :]: velocity at ``points[j]`` per unit Γ on horseshoe i. (M, N, 3).
 
-    ``left`` is the static index of each panel's left edge (``geometry.edge_left``).
-    With the static component numbers of the points, panels and edges
-    (``point_surface``, ``panel_surface``, ``edge_surface``; ``geometry.panel_component``),
+    With the static component numbers of the points (``point_surface``, (M,)), panels
+    and edges (the lattice's ``panel_surface``, ``edge_surface``;
+    ``geometry.panel_component``),
     filaments seen from another component get the core √((core·c)² + (core_cross·w)²),
     w being the shedding strip's width — AVL's treatment of different components (its
     default ``VRCOREW`` = 2); within a component (abutting surfaces of one wing) the
@@ -338,27 +369,16 @@ def induction_matrix(points, panels: Panels, wake_dir, core: float, filaments: i
     instead of evaluating the kernel on its axis, where rounding of the point's
     position would be amplified by 1/δ².
     """
-    return jnp.stack(induction_components(points, panels, wake_dir, core, filaments, left, **kw), axis=-1)
+    return jnp.stack(induction_components(lattice, points, wake_dir, point_surface, skip_own_bound), axis=-1)
 
 
-def induced_velocity(
-    points, panels: Panels, gamma, wake_dir, core: float, filaments: int, left: np.ndarray, **cross
-):
+def induced_velocity(lattice: Lattice, points, gamma, wake_dir, point_surface=None):
     """Velocity induced at arbitrary points (M, 3) by circulations ``gamma`` (N,)."""
-    aic = induction_matrix(jnp.atleast_2d(points), panels, wake_dir, core, filaments, left, **cross)
+    aic = induction_matrix(lattice, jnp.atleast_2d(points), wake_dir, point_surface)
     return jnp.einsum("mik,i->mk", aic, gamma)
 
 
-def trefftz_drag(
-    panels: Panels,
-    gamma,
-    wake_dir,
-    left: np.ndarray,
-    core: float,
-    edge_surface=None,
-    panel_surface=None,
-    core_cross=0.0,
-):
+def trefftz_drag(lattice: Lattice, gamma, wake_dir):
     """Induced drag per unit ρ from the far wake (Trefftz plane), [m⁴/s²].
 
     The shed vortices (strength Γ_{k−1} − Γ_k at edge k) are projected on the plane
@@ -370,8 +390,8 @@ def trefftz_drag(
     :func:`induction_matrix`. ``D/ρ = −½ Γ·(Q Γ)`` with Q from :func:`trefftz_matrix`;
     here ``Q Γ = K g`` with the shed strengths ``g`` (E,), without forming Q.
     """
-    k = _trefftz_edge_kernel(panels, wake_dir, core, edge_surface, panel_surface, core_cross)
-    shed = shed_matrix(left, k.shape[1])
+    k = _trefftz_edge_kernel(lattice, wake_dir)
+    shed = shed_matrix(lattice.left_index, k.shape[1])
     return -0.5 * jnp.sum(gamma * (k @ (jnp.asarray(shed) @ gamma)))
 
 
@@ -385,24 +405,18 @@ def shed_matrix(left, n_edges: int) -> np.ndarray:
     return shed
 
 
-def trefftz_matrix(
-    panels: Panels,
-    wake_dir,
-    left: np.ndarray,
-    core: float,
-    edge_surface=None,
-    panel_surface=None,
-    core_cross=0.0,
-):
+def trefftz_matrix(lattice: Lattice, wake_dir):
     """Q (N, N) with ``Q Γ = (s_i w_i·n_i)``: the Trefftz-plane normalwash per unit Γ,
     times the projected strip length (see :func:`trefftz_drag`)."""
-    k = _trefftz_edge_kernel(panels, wake_dir, core, edge_surface, panel_surface, core_cross)
-    gl, gr = _edge_sides(left)
+    k = _trefftz_edge_kernel(lattice, wake_dir)
+    gl, gr = _edge_sides(lattice.left_index)
     return gr(k) - gl(k)  # horseshoe i sheds −1 at its left edge and +1 at its right
 
 
-def _trefftz_edge_kernel(panels: Panels, wake_dir, core, edge_surface, panel_surface, core_cross):
+def _trefftz_edge_kernel(lattice: Lattice, wake_dir):
     """K (N, E): s_i w_i·n_i at panel i per unit shed strength at edge k."""
+    panels, core, core_cross = lattice.panels, lattice.core, lattice.core_cross
+    edge_surface, panel_surface = lattice.edge_surfaces, lattice.panel_surfaces
     d = wake_dir / jnp.sqrt(jnp.sum(wake_dir * wake_dir))
     proj = lambda x: x - jnp.sum(x * d, -1, keepdims=True) * d  # noqa: E731
     q = proj(panels.edges)  # (E, 3)

@@ -46,7 +46,7 @@ class WakeProvider(Protocol):
     ``left``: the static left-edge index of each horseshoe (``geometry.edge_left``);
     ``n_edges``: E. ``origins(f)`` returns ``(r, u, d2)``: the vectors from the E
     semi-infinite filaments' origins to the points and their unit vectors (3-tuples of
-    (M, E)) and the filaments' squared cores ((1, E) or (M, E)), as ``vortex._semi``
+    (M, E)) and the filaments' squared cores ((1, E) or (M, E)), as ``vortex.semi_from_origin``
     takes them.
     """
 
