@@ -14,10 +14,11 @@ import jax as _jax
 _jax.config.update("jax_enable_x64", True)
 
 from awevsm._compile import compile_policy, set_compile_policy  # noqa: E402
+from awevsm.analyses.batch import grid  # noqa: E402
 from awevsm.analyses.continuation import Sweep, sweep_alpha  # noqa: E402
 from awevsm.analyses.derivatives import Derivatives, stability_derivatives  # noqa: E402
 from awevsm.analyses.frozen import FrozenSystem, freeze, solve_frozen  # noqa: E402
-from awevsm.analyses.sweep import grid, sweep  # noqa: E402  (the function shadows the module name)
+from awevsm.analyses.sweep import sweep  # noqa: E402  (the function shadows the module name)
 from awevsm.compilation_cache import enable_compilation_cache  # noqa: E402
 from awevsm.errors import InputError  # noqa: E402
 from awevsm.io.kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402

@@ -109,9 +109,13 @@ def test_kite_with_panels_int_sequence_and_mapping():
     assert counts(KITE.with_panels(6)) == [6] * len(names)
     assert counts(KITE.with_panels([8, 4, 2])) == [8, 4, 2]
     mapped = KITE.with_panels({"ht": 5})
-    assert counts(mapped) == [5 if n == "ht" else s.panels for n, s in zip(names, KITE.spec.surfaces, strict=True)]
+    assert counts(mapped) == [
+        5 if n == "ht" else s.panels for n, s in zip(names, KITE.spec.surfaces, strict=True)
+    ]
     assert mapped.params is KITE.params and mapped.reference is KITE.reference  # only the structure changes
-    assert mapped.spec.n_panels == sum(counts(mapped)) and awevsm.build_panels(mapped).n == mapped.spec.n_panels
+    assert (
+        mapped.spec.n_panels == sum(counts(mapped)) and awevsm.build_panels(mapped).n == mapped.spec.n_panels
+    )
     for bad in ({"nope": 4}, [4, 4], 0, {"ht": 2.5}):
         with pytest.raises(awevsm.InputError):
             KITE.with_panels(bad)

@@ -31,13 +31,14 @@ def test_concrete_result_is_numpy_views_equal_to_the_jax_result():
     ref = vsm_solve.solve_jitted(KITE, STATE, opts, geometry=geometry_cache.known_geometry(KITE, opts))
     buffer = r.__dict__["_buffer"]
     leaves, ref_leaves = jax.tree_util.tree_leaves(r), jax.tree_util.tree_leaves(ref)
-    assert len(leaves) == len(ref_leaves) == 19  # 16 fields, the status 3 leaves
+    assert len(leaves) == len(ref_leaves) == 20  # 16 fields, the status 4 leaves (with its reason)
     for a, b in zip(leaves, ref_leaves, strict=True):
         assert isinstance(a, np.ndarray) and not a.flags.writeable
         assert a.shape == b.shape and a.dtype == b.dtype
         assert a.dtype != np.float64 or np.shares_memory(a, buffer)  # slices of one buffer
         np.testing.assert_allclose(a, np.asarray(b), rtol=1e-14, atol=1e-18)
     assert r.status.converged.dtype == np.bool_ and r.status.iterations.dtype == np.int32
+    assert r.status.reason.dtype == np.int32 and r.status.reason_name == "converged"
     assert r.ac.shape == (10, 3) and r.gamma.shape == (10,)
     assert bool(r.converged) and abs(float(r.CY)) > 1e-4 and abs(float(r.Cl)) > 1e-5
 

@@ -22,8 +22,9 @@ import pytest
 from conftest import wing
 
 import awevsm
+from awevsm.analyses.batch import batch_shape, broadcast_states, grid
 from awevsm.analyses.continuation import sweep_alpha
-from awevsm.analyses.sweep import _vmapped, batch_shape, broadcast_states, grid
+from awevsm.analyses.sweep import solve_batch
 from awevsm.cli import app as cli
 
 KITE = wing(panels=12, dihedral_deg=3.0)
@@ -113,10 +114,10 @@ def test_small_sweep_loops_over_solve_and_equals_the_batch(states, batch, monkey
     program is reused, no batched program is compiled), with the same results and the
     same progress reports as the batched program."""
     monkeypatch.setattr(SWEEP, "LOOP_POINTS", 256)
-    size = SWEEP._solve_chunk.cache_size()
+    size = SWEEP.sweep_program.cache_size()
     done = []
     looped = awevsm.sweep(KITE, states, chunk=4, progress=done.append)
-    assert done == [4, 4, 2] and SWEEP._solve_chunk.cache_size() == size
+    assert done == [4, 4, 2] and SWEEP.sweep_program.cache_size() == size
     for i, a in enumerate(ALPHAS):
         for j, b in enumerate(BETAS):
             r = awevsm.solve(KITE, awevsm.State.create(a, b, 20.0, rates=RATES))
@@ -174,7 +175,7 @@ def test_body_wake_builds_the_induction_matrix_once_per_batch(states, wake):
     n, b = KITE.spec.n_panels, 10
     flat = jax.tree_util.tree_map(lambda x: x.reshape((b,) + x.shape[2:]), states)
     opts = awevsm.SolverOptions(wake=wake)
-    jaxpr = jax.make_jaxpr(lambda k, s: _vmapped(k, s, {}, None, opts))(KITE, flat)
+    jaxpr = jax.make_jaxpr(lambda k, s: solve_batch(k, s, {}, None, opts))(KITE, flat)
     shapes = _shapes_in(jaxpr.jaxpr, set())
     assert (2 * n, n) in shapes
     assert ((b, 2 * n, n) in shapes) == (wake == "freestream")

@@ -80,7 +80,7 @@ class Table:
     def write(self, path) -> Path:
         """Write to ``path``; the suffix picks the format (``.csv``, ``.yaml``, ``.yml``)."""
         path = Path(path)
-        fmt = _format_of(path)
+        fmt = format_of(path)
         text = self.to_csv() if fmt == "csv" else self.to_yaml()
         return write_atomic(path, text, "table file")
 
@@ -256,7 +256,7 @@ def build_table(
 def read_table(path) -> Table:
     """Read a table written by :meth:`Table.write` (the suffix picks the format)."""
     path = Path(path)
-    fmt = _format_of(path)
+    fmt = format_of(path)
     try:
         text = path.read_text()
     except OSError as exc:
@@ -264,7 +264,9 @@ def read_table(path) -> Table:
     return _read_csv(text, str(path)) if fmt == "csv" else _read_yaml(text, str(path))
 
 
-def _format_of(path: Path) -> str:
+def format_of(path: Path) -> str:
+    """The table format of ``path`` from its suffix: ``"csv"`` or ``"yaml"``; any other
+    suffix is an :class:`InputError` (so a CLI checks its ``--out`` paths up front)."""
     suf = path.suffix.lower()
     if suf == ".csv":
         return "csv"

@@ -558,7 +558,7 @@ def _cmd_lut(args) -> int:
     if len({o.resolve() for o in outs}) != len(outs):
         raise awevsm.InputError("--out", args.out, "distinct table files")
     for o in outs:  # every path before the grid is solved
-        lut._format_of(o)
+        lut.format_of(o)
         check_writable(o, "--out", example="table.csv")
     n = len(alphas) * len(betas) * math.prod(len(v) for v in controls.values())
     progress = args.progress if args.progress is not None else (n > CHUNK and sys.stderr.isatty())

@@ -150,7 +150,7 @@ class GammaStatic:
 
 
 @jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class GammaProblem:
     """The traced data of the Γ problem F(Γ) = 0 of one operating point (a pytree).
 
@@ -174,16 +174,18 @@ class GammaProblem:
     vortex system (:func:`chord_solve_batch`) gives them a leading batch axis (B, …).
     """
 
+    # In the order of their names, the order of the dict this replaced: the pytree's
+    # leaf order is the operand order of the solve's custom_jvp, and so of its program.
     aic: tuple
-    x_hat: jax.Array
-    z_hat: jax.Array
     chord: jax.Array
+    delta: jax.Array | None = None
+    delta_cl: jax.Array
     polars: PolarSet
     v_cp: jax.Array
     v_perp: jax.Array
-    delta_cl: jax.Array
-    delta: jax.Array | None = None
     wake: _wake.Wake | None = None
+    x_hat: jax.Array
+    z_hat: jax.Array
 
     #: The fields that differ between operating points on one vortex system.
     BATCHED: ClassVar[tuple[str, ...]] = ("v_cp", "v_perp", "delta_cl", "delta")
@@ -385,7 +387,7 @@ def chord_solve_batch(static: GammaStatic, problem: GammaProblem, j_inv, gamma0=
     opts = static.options
     aic = problem.aic
     axes = GammaProblem.batch_axes()
-    target = jax.vmap(lambda U, th: _target(static, U, th)[0], in_axes=(0, axes))
+    target = jax.vmap(lambda U, pr: _target(static, U, pr)[0], in_axes=(0, axes))
     scale = jax.vmap(residual_scale, in_axes=(axes,))(problem)
     b, n = problem.v_cp.shape[:2]
     g0 = jnp.zeros((b, n)) if gamma0 is None else jnp.broadcast_to(gamma0, (b, n))

@@ -2,7 +2,7 @@
 
 A :class:`Result` is a pytree of the coefficients, the distributions and the status.
 The eager entry points return it packed into one float64 vector (:func:`pack`,
-layout ``20 + 6N``), since a compiled call pays for every output buffer it returns;
+layout ``19 + 6N``), since a compiled call pays for every output buffer it returns;
 :func:`unpack` reads it back, lazily on the host.
 """
 
@@ -102,14 +102,19 @@ _FIELDS = frozenset(f.name for f in dataclasses.fields(Result))
 
 
 def pack(result: Result) -> jax.Array:
-    """A :class:`Result` as one float64 vector of length 20 + 6N.
+    """A :class:`Result` as one float64 vector of length 19 + 6N.
 
     Layout: the nine coefficients in ``_SCALARS`` order, converged (1.0/0.0), residual,
     iterations, ``force`` (3), ``moment`` (3), ``gamma``, ``alpha_eff``, ``cl`` (N
-    each), ``ac`` (N × 3, row-major), ``CD_parasitic``, the status's reason code (the
-    last two after the rest, so that the rows before them keep their places). A
-    compiled call pays for every output buffer it returns (docs/solver.md,
-    Performance), so the eager entry points return this one buffer.
+    each), ``ac`` (N × 3, row-major), ``CD_parasitic`` (last, so that the rows before
+    it keep their places). A compiled call pays for every output buffer it returns
+    (docs/solver.md, Performance), so the eager entry points return this one buffer.
+
+    The status's reason is not stored: a packed Result is a Newton solve's
+    (``circulation.solve_gamma``), which stops converged, non-finite or at its
+    iteration limit, so :func:`unpack` rebuilds the reason exactly from the flag and
+    the residual (:func:`newton_reason`). Computing it inside the compiled solve would
+    change that program, and its rounding, for a number it already implies.
     """
     s = result.status
     head = jnp.stack([
@@ -118,7 +123,7 @@ def pack(result: Result) -> jax.Array:
     ])  # fmt: skip
     parts = (
         head, result.force, result.moment, result.gamma, result.alpha_eff, result.cl, result.ac.ravel(),
-        result.CD_parasitic[None], s.reason.astype(jnp.float64)[None],
+        result.CD_parasitic[None],
     )  # fmt: skip
     return jnp.concatenate(parts)
 
@@ -133,13 +138,13 @@ def unpack(packed) -> Result:
     more than reading the few a caller needs.
     """
     if isinstance(packed, jax.core.Tracer):
-        n = (packed.shape[-1] - 20) // 6
+        n = (packed.shape[-1] - 19) // 6
         f = [packed[..., i] for i in range(12)]
         f[9], f[11] = f[9] != 0, f[11].astype(jnp.int32)
         f += [packed[..., sl] for sl in _layout(n)]
         f[-1] = f[-1].reshape(*packed.shape[:-1], n, 3)
-        status = Status(*f[9:12], reason=packed[..., -1].astype(jnp.int32))
-        return Result(*f[:9], *f[12:], status=status, CD_parasitic=packed[..., -2])
+        status = Status(*f[9:12], reason=newton_reason(f[9], f[10], jnp))
+        return Result(*f[:9], *f[12:], status=status, CD_parasitic=packed[..., -1])
     r = object.__new__(Result)
     object.__setattr__(r, "_buffer", np.asarray(packed))
     return r
@@ -152,17 +157,25 @@ def _host_field(a: np.ndarray, name: str):
         return a[i, ...]
     if name == "status":
         converged, iterations = np.asarray(a[9] != 0), np.asarray(a[11], dtype=np.int32)
-        reason = np.asarray(a[-1], dtype=np.int32)
+        reason = newton_reason(converged, a[10, ...], np)
         converged.flags.writeable = iterations.flags.writeable = reason.flags.writeable = (
             False  # as the views are
         )
         return Status(converged, a[10, ...], iterations, reason)
     if name == "CD_parasitic":
-        return a[-2, ...]
-    n = (a.shape[0] - 20) // 6
+        return a[-1, ...]
+    n = (a.shape[0] - 19) // 6
     k = _ARRAY_FIELDS.index(name)
     v = a[_layout(n)[k]]
     return v.reshape(n, 3) if name == "ac" else v
+
+
+def newton_reason(converged, residual, xp=jnp):
+    """The reason code (:data:`awevsm.status.REASONS`) of a Newton Γ solve from its
+    flag and scaled residual: ``converged``, else ``nonfinite`` for a NaN or infinite
+    residual, else ``max_iter`` (Newton has no other stop). ``xp``: ``jnp`` or ``numpy``."""
+    code = xp.where(converged, 0, xp.where(xp.isfinite(residual), 1, 2))
+    return xp.asarray(code, dtype=xp.int32)
 
 
 _SCALAR_INDEX = {k: i for i, k in enumerate(_SCALARS)}
@@ -174,5 +187,5 @@ _ARRAY_FIELDS = ("force", "moment", "gamma", "alpha_eff", "cl", "ac")
 @functools.cache
 def _layout(n: int) -> tuple[slice, ...]:
     """The slices of ``force``, ``moment``, ``gamma``, ``alpha_eff``, ``cl``, ``ac``."""
-    ends = (12, 15, 18, 18 + n, 18 + 2 * n, 18 + 3 * n, 18 + 6 * n)  # CD_parasitic, reason after
+    ends = (12, 15, 18, 18 + n, 18 + 2 * n, 18 + 3 * n, 18 + 6 * n)  # CD_parasitic after
     return tuple(slice(a, b) for a, b in itertools.pairwise(ends))

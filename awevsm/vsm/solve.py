@@ -42,6 +42,7 @@ __all__ = [
     "known_geometry",
     "reference_inverse",
     "solve",
+    "solve_cache_size",
     "solve_jitted",
     "solve_packed",
     "solve_program",
@@ -54,6 +55,12 @@ __all__ = [
 
 @partial(jax.jit, static_argnames=("options",))
 def solve_jitted(kite: Kite, state: State, options: SolverOptions, gamma0=None, geometry=None) -> Result:
+    """The solve as one jitted function of traced inputs, returning a traced :class:`Result`.
+
+    What :func:`solve` runs inside ``jit``/``vmap`` and what the analyses build on.
+    ``geometry``: None (built here), a kite's cached ``(panels, fixed)`` or its
+    :class:`~awevsm.vsm.induction.VortexSystem` (:func:`known_geometry`).
+    """
     if isinstance(geometry, VortexSystem):
         return _solve_on(geometry, kite, state, options, gamma0)
     panels, fixed = (None, None) if geometry is None else geometry
@@ -63,6 +70,12 @@ def solve_jitted(kite: Kite, state: State, options: SolverOptions, gamma0=None, 
     return loads_from_gamma(
         kite, state, options, static, panels, ref, problem, aic_ac, gamma, status, wake_ac=wake_ac
     )
+
+
+def solve_cache_size() -> int:
+    """How many programs :func:`solve_jitted` has compiled so far (one per kite
+    structure, options and input shapes): a new α, span or batch reuses one."""
+    return solve_jitted._cache_size()
 
 
 def _solve_on(system: VortexSystem, kite: Kite, state: State, options: SolverOptions, gamma0=None) -> Result:
@@ -80,6 +93,7 @@ def _solve_on(system: VortexSystem, kite: Kite, state: State, options: SolverOpt
 
 @partial(jax.jit, static_argnames=("options",))
 def solve_packed(kite: Kite, state: State, options: SolverOptions, gamma0=None, geometry=None) -> jax.Array:
+    """:func:`solve_jitted`'s Result packed into one buffer (:func:`awevsm.vsm.result.pack`)."""
     return pack(solve_jitted(kite, state, options, gamma0, geometry))
 
 
