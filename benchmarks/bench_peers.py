@@ -110,7 +110,7 @@ def state(alpha_deg: float, beta=0.0) -> awevsm.State:
 def _read(r):
     """CL, CD, CDi_ff as Python floats, as AVL's harness returns them. The fields of a
     concrete Result are NumPy views of its one buffer, each made when first read
-    (``awevsm.vsm.solve.unpack``); the time includes making these three."""
+    (``awevsm.vsm.result.unpack``); the time includes making these three."""
     return tuple(float(np.asarray(x)) for x in (r.CL, r.CD, r.CDi_ff))
 
 

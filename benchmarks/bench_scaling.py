@@ -6,7 +6,7 @@ default options: VSM, 5 filaments, wake along V∞) this times, as separate jitt
 functions on materialised inputs:
 
 * ``prepare_problem``: geometry, local wind and the induction matrix at the control
-  points (``awevsm.vsm.solve.prepare_problem``): O(N²) Biot–Savart kernels;
+  points (``awevsm.vsm.problem.prepare_problem``): O(N²) Biot–Savart kernels;
 * ``solve_gamma``: the damped Newton iteration on that input
   (``awevsm.vsm.circulation.solve_gamma``): per step an O(N²) Jacobian and an O(N³) LU solve;
 * ``one LU solve``: ``jnp.linalg.solve`` of the N × N Newton matrix, the O(N³) part;

@@ -1,5 +1,5 @@
 """How a Result reaches the caller: one packed buffer, unpacked to NumPy views when
-concrete and to traced arrays under a transformation (awevsm.vsm.solve.pack / unpack).
+concrete and to traced arrays under a transformation (awevsm.vsm.result.pack / unpack).
 
 Kept fast: a 10-panel wing with dihedral and a rate, so every field is non-trivial.
 """

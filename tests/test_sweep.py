@@ -263,7 +263,7 @@ def test_warm_start_follows_the_branch_through_stall():
 
 @pytest.mark.slow
 def test_gauss_linear_solve_matches_lapack_and_differentiates():
-    from awevsm.vsm.circulation import gauss_lu_factor, gauss_lu_solve
+    from awevsm.vsm.linalg import gauss_lu_factor, gauss_lu_solve
 
     rng = np.random.default_rng(3)
     a = np.eye(9) + rng.standard_normal((9, 9))

@@ -1,4 +1,4 @@
-"""Geometry: surfaces, kites, and their discretisation into lifting-line panels.
+"""Geometry: surfaces, controls, kites, and the static per-panel indices of a kite.
 
 Axes are AVL's geometry axes: x downstream (leading edge to trailing edge), y to the
 right wing, z up. Lengths in metres, angles in radians in the Python API (degrees in
@@ -7,11 +7,12 @@ kite files).
 A :class:`Kite` is a pytree. Its *structure* (which surfaces, planform kinds, panel
 counts, spacing, airfoil names) is static metadata; its *parameters* (spans, chords,
 dihedral, sweep, twist, origins, explicit section coordinates) are arrays. The panel
-builder :func:`build_panels` is a pure function of that pytree, so every panel quantity
+builder :func:`~awevsm.vsm.panels.build_panels` (re-exported here) is a pure function
+of that pytree, so every panel quantity
 is differentiable with respect to every parameter, and one compiled function serves all
 kites of the same structure.
 
-Panelling: :mod:`awevsm.vsm.panels`.
+The discretisation into lifting-line panels is :mod:`awevsm.vsm.panels`.
 """
 
 from __future__ import annotations
