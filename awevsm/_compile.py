@@ -113,8 +113,9 @@ def _source_hash() -> str:
     import jaxlib
 
     h = hashlib.sha256(f"{jax.__version__} {jaxlib.__version__}".encode())
-    for f in sorted(Path(__file__).parent.glob("*.py")):
-        h.update(f.name.encode())
+    root = Path(__file__).parent
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode())
         h.update(f.read_bytes())
     return h.hexdigest()
 
