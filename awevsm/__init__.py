@@ -20,6 +20,15 @@ from awevsm.analyses.frozen import FrozenSystem, freeze, solve_frozen  # noqa: E
 from awevsm.analyses.sweep import grid, sweep  # noqa: E402  (the function shadows the module name)
 from awevsm.compilation_cache import enable_compilation_cache  # noqa: E402
 from awevsm.errors import InputError  # noqa: E402
+
+# Flight: the circular-flight trim, its sensitivities and linear stability.
+from awevsm.flight import LinearStability as LinearStability  # noqa: E402
+from awevsm.flight import TrimConditions as TrimConditions  # noqa: E402
+from awevsm.flight import TrimOptions as TrimOptions  # noqa: E402
+from awevsm.flight import TrimResult as TrimResult  # noqa: E402
+from awevsm.flight import linear_stability as linear_stability  # noqa: E402
+from awevsm.flight import trim as trim  # noqa: E402  (the function; the package is awevsm.flight)
+from awevsm.flight import trim_sensitivities as trim_sensitivities  # noqa: E402
 from awevsm.io.kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
 from awevsm.vsm.circulation import SolverOptions, Status  # noqa: E402
 from awevsm.vsm.geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
@@ -55,4 +64,12 @@ __all__ = [
     "sweep_alpha",
     "grid",
     "sweep",
+    # flight
+    "TrimConditions",
+    "TrimOptions",
+    "TrimResult",
+    "trim",
+    "trim_sensitivities",
+    "linear_stability",
+    "LinearStability",
 ]

@@ -9,10 +9,13 @@ import numpy as np
 
 __all__ = [
     "geometry_figure", "spanwise_figure", "polar_figure", "downwash_figure", "moments_figure", "trim_figure",
+    "new_figure",
 ]  # fmt: skip
 
 
-def _figure(*args, **kw):
+def new_figure(*args, **kw):
+    """A :class:`matplotlib.figure.Figure` (arguments as ``Figure``'s), detached from
+    pyplot: the base of every figure here and of the validation report's own."""
     from matplotlib.figure import Figure
 
     return Figure(*args, **kw)
@@ -32,7 +35,7 @@ def geometry_figure(kite, options=None, wake_length=None, title=None):
     le = np.asarray(p.ac) - 0.25 * chord[:, None] * np.asarray(p.x_hat)
     te = le + chord[:, None] * np.asarray(p.x_hat)
     L = wake_length or 0.3 * float(np.ptp(np.concatenate([A[:, 1], B[:, 1]])) + 1.0)
-    fig = _figure(figsize=(8, 6))
+    fig = new_figure(figsize=(8, 6))
     ax = fig.add_subplot(projection="3d")
     for i in range(A.shape[0]):
         ax.plot(*np.stack([A[i], B[i]]).T, color="tab:blue", lw=1.2)
@@ -60,7 +63,7 @@ def spanwise_figure(kite, result, title=None):
     """Γ, α_eff and c_l along the span, one line per surface (y, or z for a fin)."""
     from awevsm.vsm.geometry import surface_slices
 
-    fig = _figure(figsize=(8, 7))
+    fig = new_figure(figsize=(8, 7))
     axes = [fig.add_subplot(3, 1, i + 1) for i in range(3)]
     ac = np.asarray(result.ac)
     for s in kite.spec.surfaces:
@@ -82,7 +85,7 @@ def spanwise_figure(kite, result, title=None):
 
 def polar_figure(alpha_deg, series: dict, references: dict | None = None, title=""):
     """CL(α) and CD(α): ``series`` {label: (CL, CD)}, ``references`` likewise (dashed)."""
-    fig = _figure(figsize=(9, 4))
+    fig = new_figure(figsize=(9, 4))
     a1, a2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     for lab, (cl, cd) in series.items():
         a1.plot(alpha_deg, cl, marker="o", ms=3, label=lab)
@@ -104,7 +107,7 @@ def polar_figure(alpha_deg, series: dict, references: dict | None = None, title=
 
 def downwash_figure(x, eps_deg, rolled_deg=None, title=""):
     """Downwash angle against distance, with the rolled-up estimate."""
-    fig = _figure(figsize=(6, 4))
+    fig = new_figure(figsize=(6, 4))
     ax = fig.add_subplot()
     ax.plot(x, eps_deg, marker="o", ms=3, label="awevsm (distributed trailing vortices)")
     if rolled_deg is not None:
@@ -121,7 +124,7 @@ def downwash_figure(x, eps_deg, rolled_deg=None, title=""):
 def moments_figure(rows, without: str, title=""):
     """Cm (and CL) against α with and without a surface (thesis §3.4)."""
     a = [r["alpha_deg"] for r in rows]
-    fig = _figure(figsize=(9, 4))
+    fig = new_figure(figsize=(9, 4))
     a1, a2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     for w, style in (("with", "-o"), ("without", "--s")):
         a1.plot(a, [r[f"CL_{w}"] for r in rows], style, ms=3, label=f"{w} {without}")
@@ -139,7 +142,7 @@ def moments_figure(rows, without: str, title=""):
 
 def trim_figure(result, title: str = ""):
     """Forces on the circle and the tether of a circular-flight trim
-    (:func:`awevsm.flight.trim.trim`'s :class:`~awevsm.flight.trim.TrimResult`; the figure of
+    (:func:`awevsm.trim`'s :class:`~awevsm.flight.problem.TrimResult`; the figure of
     ``awevsm trim --plot``). Both panels are in the rotating frame R with origin at the
     kite's CG: x_R along the CG's flight velocity, y_R radially outward from the circle
     axis, z_R along the circle axis toward the ground station's side (docs/trim.md §1).
@@ -154,7 +157,7 @@ def trim_figure(result, title: str = ""):
     """
     forces = {k: np.asarray(v, dtype=float) for k, v in result.forces.items() if k != "total"}
     x = np.asarray(result.x, dtype=float)
-    fig = _figure(figsize=(11, 4.2))
+    fig = new_figure(figsize=(11, 4.2))
     a1, a2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     w = 0.8 / max(len(forces), 1)
     for i, (k, f) in enumerate(forces.items()):

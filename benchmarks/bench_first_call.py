@@ -54,7 +54,7 @@ _SETUP_SOLVE = (
     "st = awevsm.State.create(alpha=np.deg2rad(5.0), airspeed=40.0)\n"
 )
 _SETUP_TRIM = _SETUP_SOLVE + (
-    "from awevsm import trim as T\ncond = T.TrimConditions.create(kite, wind=15.0)\n"
+    "import awevsm.flight as T\ncond = T.TrimConditions.create(kite, wind=15.0)\n"
 )
 ROWS = {
     "solve": (_SETUP_SOLVE, "float(awevsm.solve(kite, st).CL)"),

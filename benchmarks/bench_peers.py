@@ -153,17 +153,17 @@ class Avl:
         self.version = _avl.OPTVL_VERSION
         self.dir = tempfile.mkdtemp(prefix="bench_avl_")
         path = os.path.join(self.dir, "wing.avl")
-        surf = _avl._rect_wing(span=SPAN, chord=CHORD, nspan=n // 2, nchord=nchord)
+        surf = _avl.rectangular_wing(span=SPAN, chord=CHORD, nspan=n // 2, nchord=nchord)
         _avl.write_avl_file(path, [surf], SPAN * CHORD, CHORD, SPAN, (0.25 * CHORD, 0.0, 0.0))
-        with _avl._fd1_to_devnull():
-            self.s = _avl._solver(path)
+        with _avl.fortran_stdout_to_devnull():
+            self.s = _avl.avl_solver(path)
 
     def _run(self, a):
         self.s.set_variable("alpha", float(a))
         self.s.execute_run()
 
     def solve(self, a):
-        with self._avl._fd1_to_devnull():
+        with self._avl.fortran_stdout_to_devnull():
             self._run(a)
             f = self.s.get_total_forces()
         return float(f["CL"]), float(f["CDi"]), float(f["CDff"])
@@ -173,7 +173,7 @@ class Avl:
         return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
     def jacobian(self, a):
-        with self._avl._fd1_to_devnull():
+        with self._avl.fortran_stdout_to_devnull():
             self._run(a)
             sd = self.s.get_stab_derivs()
         return np.array([sd["dCL/dalpha"], sd["dCL/dbeta"], sd["dCL/dp'"], sd["dCL/dq'"], sd["dCL/dr'"]])

@@ -1,4 +1,4 @@
-"""Timing benchmark and parameter studies of the circular-flight trim (``awevsm.flight.trim``).
+"""Timing benchmark and parameter studies of the circular-flight trim (``awevsm.flight``).
 
 Prints Markdown:
 
@@ -11,8 +11,8 @@ Prints Markdown:
   built-in MegAWES, trim sensitivities, the tether comparison in the style of the
   thesis' Table 3 (simplified vs lumped-mass tether), the Zefiro-class kite and the
   eigenvalues of the linearised motion about the reference trim.
-* ``--check-ad``: ``jax.jacfwd`` of :func:`awevsm.flight.trim.trim` itself (through its
-  implicit ``custom_jvp`` rule) against :func:`awevsm.flight.trim.trim_sensitivities`.
+* ``--check-ad``: ``jax.jacfwd`` of :func:`awevsm.trim` itself (through its
+  implicit ``custom_jvp`` rule) against :func:`awevsm.trim_sensitivities`.
 
 Usage::
 
@@ -43,7 +43,7 @@ import numpy as np
 os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm
-from awevsm.flight import trim as T
+import awevsm.flight as T
 
 T_TRIM_MS = 50.0
 T_PANELS = 60
@@ -105,7 +105,7 @@ def timing(panels, reps, out):
             )
     out.append(
         "\nColumns: *first call*: trace + compile + one trim; *trim*: median wall time of one "
-        "`awevsm.flight.trim.trim` after compilation (default guess, LM to ‖r‖∞ ≤ 1e-10, the "
+        "`awevsm.trim` after compilation (default guess, LM to ‖r‖∞ ≤ 1e-10, the "
         "final force breakdown), each call at a different pitch; *one VSM solve*: median of "
         "`awevsm.solve` of the same kite (α = 5.7°, 150 m/s) for scale.\n"
     )

@@ -7,7 +7,7 @@ from pathlib import Path
 MODULES = [
     "awevsm", "awevsm.vsm.geometry", "awevsm.io.kitefile", "awevsm.vsm.polars", "awevsm.vsm.vortex", "awevsm.vsm.circulation", "awevsm.vsm.wake",
     "awevsm.vsm.solve", "awevsm.vsm.loads", "awevsm.vsm.parasitic", "awevsm.vsm.state", "awevsm.analyses.derivatives", "awevsm.analyses.downwash", "awevsm.analyses.continuation",
-    "awevsm.analyses.sweep", "awevsm.analyses.frozen", "awevsm.analyses.lut", "awevsm.flight.tether", "awevsm.flight.trim", "awevsm.plots", "awevsm.validation.report", "awevsm.validation.megawes_table",
+    "awevsm.analyses.sweep", "awevsm.analyses.frozen", "awevsm.analyses.lut", "awevsm.flight.tether", "awevsm.flight.problem", "awevsm.flight.balance", "awevsm.flight.guess", "awevsm.flight.parameters", "awevsm.flight.levenberg_marquardt", "awevsm.flight.evaluation", "awevsm.flight.solve", "awevsm.flight.sensitivity", "awevsm.flight.dynamics", "awevsm.plots", "awevsm.validation.cases", "awevsm.validation.report", "awevsm.validation.megawes_table",
     "awevsm.compilation_cache", "awevsm.checks", "awevsm.memory", "awevsm.io.outputs", "awevsm.io.avl_import",
 ]  # fmt: skip
 

@@ -12,8 +12,11 @@ import pytest
 from conftest import wing
 
 import awevsm
+import awevsm.flight as T
 from awevsm import _compile
-from awevsm.flight import trim as T
+from awevsm.flight.evaluation import host_evaluation
+from awevsm.flight.problem import effective_problem
+from awevsm.flight.sensitivity import implicit_sensitivities
 from awevsm.validation.megawes_table import TRIM_PITCH_DEG
 from awevsm.vsm import solve as aero
 
@@ -183,16 +186,16 @@ def test_trim_sensitivities_share_the_root_and_jacobian(trim_case):
 def test_host_trim_jacobians_by_chain_rule_equal_jacfwd_through_the_vsm(trim_case):
     """The host loop's ∂r/∂x and ∂r/∂p take the VSM's part from the shared state-Jacobian
     program (the balance sees the aerodynamics as value + J·(s − s0)); against
-    jax.jacfwd of the residual through the VSM itself (``_ift``, traced), away from the
+    jax.jacfwd of the residual through the VSM itself (``implicit_sensitivities``, traced), away from the
     root, for every parameter that leaves the geometry alone."""
     kite, cond = trim_case
     opts = T.TrimOptions()
-    c, o = T._effective(cond, opts)
+    c, o = effective_problem(cond, opts)
     x = np.array([60.0, 250.0, 0.01, 0.02, -0.01, 0.03])
     names = ("wind", "pitch", "mass", "attachment", "tether_length", "rho")
     p = {n: T.parameter_value(kite, cond, n) for n in names}
-    _, Jx, Jp, summary = T._host_evaluation(kite, c, o, p, "ht")(x)
-    Jx_ad, Jp_ad, _, r_ad = T._ift(kite, c, o, jnp.asarray(x), p, "ht")
+    _, Jx, Jp, summary = host_evaluation(kite, c, o, p, "ht")(x)
+    Jx_ad, Jp_ad, _, r_ad = implicit_sensitivities(kite, c, o, jnp.asarray(x), p, "ht")
     np.testing.assert_allclose(summary["r"], r_ad, rtol=1e-12, atol=1e-14)
     scale = np.max(np.abs(Jx_ad))
     np.testing.assert_allclose(Jx, Jx_ad, rtol=1e-10, atol=1e-12 * scale)

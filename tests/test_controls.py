@@ -264,7 +264,7 @@ def test_thin_airfoil_flap_derivatives_against_avl():
     the rudder has the opposite sign: AVL's positive rudder on a fin whose sections
     run upward is trailing edge right (docs/conventions.md)."""
     optvl = pytest.importorskip("optvl")
-    from avl_reference import _LOCK, _fd1_to_devnull
+    from avl_reference import AVL_LOCK, fortran_stdout_to_devnull
 
     data = copy.deepcopy(KITE)
     for s, n in zip(data["surfaces"], (24, 12, 8), strict=True):
@@ -283,7 +283,7 @@ def test_thin_airfoil_flap_derivatives_against_avl():
         return jnp.stack([r.CL, r.CY, r.Cl_s, r.Cm, r.Cn_s])
 
     ours = np.asarray(jax.jacfwd(coefs)(jnp.zeros(3))) * np.pi / 180  # per degree, as AVL
-    with tempfile.TemporaryDirectory() as d, _LOCK, _fd1_to_devnull(True):
+    with tempfile.TemporaryDirectory() as d, AVL_LOCK, fortran_stdout_to_devnull(True):
         path = os.path.join(d, "controls.avl")
         with open(path, "w") as f:
             f.write(AVL_GEOMETRY)

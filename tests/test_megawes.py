@@ -42,7 +42,7 @@ def test_megawes_against_its_aero_table():
 def test_megawes_trim_in_the_published_range():
     """W = 15 m/s, pitch −6°: R0 within the published circles (203.5–220.0 m) ± 5 %, the
     tension below the traction set-point (1.377 MN) and the design load, α ≤ alphaMax."""
-    from awevsm.flight.trim import TrimConditions, TrimOptions, trim
+    from awevsm import TrimConditions, TrimOptions, trim
 
     kite = awevsm.load_kite("megawes")
     r = trim(

@@ -45,7 +45,7 @@ def test_polar_figure(tmp_path):
 
 @pytest.mark.slow  # a lumped-tether trim compiled for this test alone (~25 s)
 def test_trim_figure_draws_the_trim_forces_and_tether(tmp_path):
-    from awevsm.flight import trim as T
+    import awevsm.flight as T
 
     # The test suite's MegAWES (wing 16, HT 8, VT 4 panels, as in test_trim): the same
     # compiled lumped-tether trim.

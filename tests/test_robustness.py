@@ -383,7 +383,7 @@ def test_solve_rejects_wrong_types_and_shapes():
 
 
 def test_trim_conditions_checks():
-    from awevsm.flight import trim as T
+    import awevsm.flight as T
 
     k = awevsm.load_kite("megawes")
     with pytest.raises(awevsm.InputError) as e:

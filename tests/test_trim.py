@@ -2,7 +2,7 @@
 
 One small MegAWES (wing 16, HT 8, VT 4 panels) serves every test, so that the trim is
 compiled once per tether model (the thesis' form and the gravity form share one
-program, see ``trim._effective``).
+program, see ``awevsm.flight.problem.effective_problem``).
 """
 
 import dataclasses
@@ -17,8 +17,11 @@ import numpy as np
 import pytest
 
 import awevsm
+import awevsm.flight as T
 from awevsm.cli import trim as trim_cli
-from awevsm.flight import trim as T
+from awevsm.flight.parameters import apply_parameter
+from awevsm.flight.problem import effective_problem
+from awevsm.flight.sensitivity import implicit_sensitivities
 
 TOL = 1e-9
 MAX_IT = 15
@@ -147,11 +150,11 @@ def test_residual_jacobian_matches_finite_differences(kite, cond, base, sens):
     x = np.asarray(base.x)
     scale = np.array([x[0], x[1], x[2], 0.1, 0.1, 0.1])
     # The residual from the program that made the Jacobian (no extra compilation).
-    c, o = T._effective(cond, OPTS)
+    c, o = effective_problem(cond, OPTS)
     p0 = {n: T.parameter_value(kite, cond, n) for n in ("wind", "pitch", "mass", "attachment", "tail_area")}
 
     def res(x):
-        return np.asarray(T._ift(kite, c, o, jnp.asarray(x), p0, "ht")[3])
+        return np.asarray(implicit_sensitivities(kite, c, o, jnp.asarray(x), p0, "ht")[3])
 
     np.testing.assert_allclose(res(x), np.asarray(base.residual_vector), rtol=0, atol=1e-14)
     fd = np.zeros((6, 6))
@@ -178,7 +181,7 @@ def test_trim_sensitivities_match_resolved_trims(kite, cond, sens):
                 e = h
 
             def solve(v, name=name):
-                k, c = T._apply(kite, cond, name, jnp.asarray(v))
+                k, c = apply_parameter(kite, cond, name, jnp.asarray(v))
                 r = T.trim(k, c, OPTS)
                 assert bool(r.converged)
                 return np.asarray(r.x)
@@ -305,8 +308,9 @@ def test_kite_file_mass_and_tether_tables():
 
 def test_import_stays_warning_free_and_lazy():
     code = (
-        "import sys, warnings; warnings.simplefilter('error'); import awevsm, awevsm.flight.trim, awevsm.flight.tether, "
-        "awevsm.cli.trim; assert 'jaxopt' not in sys.modules, 'jaxopt imported eagerly'"
+        "import sys, warnings; warnings.simplefilter('error'); import awevsm, awevsm.flight.solve, "
+        "awevsm.flight.sensitivity, awevsm.flight.dynamics, awevsm.flight.tether, awevsm.cli.trim; "
+        "assert 'jaxopt' not in sys.modules, 'jaxopt imported eagerly'"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr

@@ -113,7 +113,7 @@ def _finite(name, v, lo=None, hi=None, open_lo=False):
 
 def _setup(args):
     import awevsm
-    from awevsm.flight import trim as T
+    import awevsm.flight as T
 
     if args.pitch is not None:
         _finite("--pitch", args.pitch, -60.0, 60.0)
@@ -143,7 +143,7 @@ def _setup(args):
 
 def result_document(kite, cond, opts, r) -> dict:
     """The JSON document of one trim (plain Python types)."""
-    from awevsm.flight import trim as T
+    import awevsm.flight as T
 
     v = lambda a: [float(x) for x in np.asarray(a)]  # noqa: E731
     doc = {
@@ -222,7 +222,7 @@ def _write_plot(path, doc, r):
 def trim_command(args) -> int:
     """Run ``awevsm trim`` with parsed ``args``; returns the exit status."""
     import awevsm
-    from awevsm.flight import trim as T
+    import awevsm.flight as T
 
     try:
         if args.plot is not None:

@@ -1,6 +1,62 @@
 """Flight mechanics of the tethered kite: the trim in crosswind circular flight, its
 sensitivities and linear stability, and the tether models.
 
+Modules, in the order the data flows:
+
+* :mod:`~awevsm.flight.tether`: the simple and the lumped-mass tether.
+* :mod:`~awevsm.flight.problem`: :class:`TrimConditions`, :class:`TrimOptions`,
+  :class:`TrimResult` and the kite's mass properties.
+* :mod:`~awevsm.flight.balance`: the frames, the kinematics and the trim residual.
+* :mod:`~awevsm.flight.guess`: the default initial guess.
+* :mod:`~awevsm.flight.parameters`: the sensitivity parameters.
+* :mod:`~awevsm.flight.levenberg_marquardt`: the Levenberg–Marquardt loops.
+* :mod:`~awevsm.flight.evaluation`: the host loop's compiled evaluations.
+* :mod:`~awevsm.flight.solve`: :func:`trim`, its implicitly differentiated root.
+* :mod:`~awevsm.flight.sensitivity`: :func:`trim_sensitivities`, :func:`residual_jacobian`.
+* :mod:`~awevsm.flight.dynamics`: :func:`linear_stability` (12 rigid-body states).
+
 (Named ``flight`` rather than ``trim`` so that the package does not share a name with the
-function :func:`awevsm.trim`.)
+function :func:`awevsm.trim`; for the same reason no module here is named ``trim``.)
 """
+
+from awevsm.flight.balance import trim_breakdown as trim_breakdown
+from awevsm.flight.balance import trim_residual as trim_residual
+from awevsm.flight.dynamics import STABILITY_STATES as STABILITY_STATES
+from awevsm.flight.dynamics import LinearStability as LinearStability
+from awevsm.flight.dynamics import linear_stability as linear_stability
+from awevsm.flight.guess import initial_guess as initial_guess
+from awevsm.flight.levenberg_marquardt import host_levenberg_marquardt as host_levenberg_marquardt
+from awevsm.flight.levenberg_marquardt import levenberg_marquardt as levenberg_marquardt
+from awevsm.flight.parameters import SENSITIVITY_PARAMETERS as SENSITIVITY_PARAMETERS
+from awevsm.flight.parameters import parameter_value as parameter_value
+from awevsm.flight.parameters import scale_surface_area as scale_surface_area
+from awevsm.flight.problem import UNKNOWNS as UNKNOWNS
+from awevsm.flight.problem import TrimConditions as TrimConditions
+from awevsm.flight.problem import TrimOptions as TrimOptions
+from awevsm.flight.problem import TrimResult as TrimResult
+from awevsm.flight.problem import mass_properties as mass_properties
+from awevsm.flight.sensitivity import residual_jacobian as residual_jacobian
+from awevsm.flight.sensitivity import trim_sensitivities as trim_sensitivities
+from awevsm.flight.solve import trim as trim
+
+__all__ = [
+    "TrimConditions",
+    "TrimOptions",
+    "TrimResult",
+    "UNKNOWNS",
+    "trim",
+    "initial_guess",
+    "trim_residual",
+    "trim_breakdown",
+    "mass_properties",
+    "trim_sensitivities",
+    "residual_jacobian",
+    "parameter_value",
+    "scale_surface_area",
+    "SENSITIVITY_PARAMETERS",
+    "linear_stability",
+    "LinearStability",
+    "STABILITY_STATES",
+    "levenberg_marquardt",
+    "host_levenberg_marquardt",
+]

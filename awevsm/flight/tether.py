@@ -2,7 +2,7 @@
 
 Both give the force the tether exerts on the kite at its attachment point. Positions
 are relative to the ground station, in any inertial (non-rotating at this instant)
-orthonormal axes; the trim (``awevsm.flight.trim``) uses the rotating frame's axes at the
+orthonormal axes; the trim (:func:`awevsm.flight.trim`) uses the rotating frame's axes at the
 instant of the trim. Units SI.
 
 **Simplified tether** (:func:`simple_tether`): a straight line from the ground station

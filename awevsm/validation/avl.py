@@ -55,8 +55,8 @@ optvl quirks found while writing this (optvl 2.5.0)
 ---------------------------------------------------
 * ``OVLSolver`` copies ``libavl*.so`` into a fresh temp package and imports it,
   so that each instance has private Fortran COMMON blocks.  Shared objects are
-  never unloaded, so every ``OVLSolver`` costs ~9 MB of RSS for the rest of the
-  process.  A loaded copy *can* be reused for another geometry (``avl()`` then
+  never unloaded, so every ``OVLSolver`` keeps its own library copy in memory for
+  the rest of the process.  A loaded copy *can* be reused for another geometry (``avl()`` then
   ``loadgeo``; results are bit-identical to a fresh instance) but only if the
   new geometry has the same number of horseshoe vortices: the AIC arrays are
   allocated once per copy, and a different count gives garbage (smaller) or a
@@ -93,9 +93,18 @@ import sys
 import tempfile
 import threading
 
-__all__ = ["avl_derivatives", "write_avl_file", "OPTVL_VERSION"]
+__all__ = [
+    "avl_derivatives",
+    "write_avl_file",
+    "OPTVL_VERSION",
+    "AVL_LOCK",
+    "fortran_stdout_to_devnull",
+    "avl_solver",
+    "rectangular_wing",
+]
 
-_LOCK = threading.Lock()
+#: Serialises calls into optvl's Fortran library (global state, not thread-safe).
+AVL_LOCK = threading.Lock()
 _LIBS = {}  # vortex count -> loaded copy of optvl's Fortran library (f2py module)
 _PROBE = None  # library copy used only to count vortices of a geometry
 
@@ -216,7 +225,7 @@ def write_avl_file(path, surfaces, sref, cref, bref, xyzref, mach=0.0, title="aw
 
 
 @contextlib.contextmanager
-def _fd1_to_devnull(enabled=True):
+def fortran_stdout_to_devnull(enabled=True):
     """Send file descriptor 1 (where Fortran writes) to /dev/null for a while."""
     if not enabled:
         yield
@@ -244,7 +253,7 @@ class _Holder:
 
 
 def _fresh_library():
-    """Load one more private copy of optvl's Fortran library (~9 MB, never freed)."""
+    """Load one more private copy of optvl's Fortran library (never freed)."""
     import optvl.optvl_class as oc
     from optvl import MExt as mext_mod
 
@@ -265,7 +274,7 @@ def _nvor_of(geo_file):
     return int(_PROBE.CASE_I.NVOR)
 
 
-def _solver(geo_file):
+def avl_solver(geo_file):
     """An optvl.OVLSolver for ``geo_file`` on a cached Fortran library of the right size.
 
     optvl 2.5.0 allocates its AIC arrays once per library copy, for the first
@@ -317,8 +326,8 @@ def avl_derivatives(
     try:
         path = os.path.join(tmpdir, "g.avl")
         write_avl_file(path, surfaces, sref, cref, bref, xyzref, mach=mach)
-        with _LOCK, _fd1_to_devnull(quiet):
-            s = _solver(path)
+        with AVL_LOCK, fortran_stdout_to_devnull(quiet):
+            s = avl_solver(path)
             s.set_variable("alpha", float(alpha_deg))
             s.set_variable("beta", float(beta_deg))
             for rate in ("roll rate", "pitch rate", "yaw rate"):
@@ -358,7 +367,10 @@ def avl_derivatives(
     return out
 
 
-def _rect_wing(span=10.0, chord=1.0, nspan=20, dihedral_deg=0.0, x=0.0, name="wing", nchord=8):
+def rectangular_wing(span=10.0, chord=1.0, nspan=20, dihedral_deg=0.0, x=0.0, name="wing", nchord=8):
+    """An :func:`avl_derivatives` surface dict: a flat rectangular wing of ``span`` and
+    ``chord`` [m] with ``dihedral_deg``, its root leading edge at ``x``, mirrored about
+    y = 0 (``nspan`` cosine strips per half, ``nchord`` chordwise)."""
     half = span / 2.0
     d = math.radians(dihedral_deg)
     return {
@@ -378,7 +390,7 @@ if __name__ == "__main__":  # quick self-check: python tests/avl_reference.py
     import time
 
     t0 = time.perf_counter()
-    r = avl_derivatives([_rect_wing()], 10.0, 1.0, 10.0, (0.25, 0, 0), 2.0)
+    r = avl_derivatives([rectangular_wing()], 10.0, 1.0, 10.0, (0.25, 0, 0), 2.0)
     print(f"optvl {OPTVL_VERSION}; first call {time.perf_counter() - t0:.3f} s")
     print(
         f"flat AR10: CLa={r['CLa']:.4f} CL={r['CL']:.5f} CDi={r['CDi']:.6f} "

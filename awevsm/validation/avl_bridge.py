@@ -5,7 +5,9 @@ from __future__ import annotations
 from awevsm.validation.avl_geometry import avl_run
 
 
-def _even(kite):
+def even_panels(kite):
+    """The kite with every mirrored surface's panel count made even: AVL mirrors
+    half-surfaces, so awevsm's panels then have an edge on y = 0 as AVL's strips do."""
     import dataclasses
 
     surfs = tuple(
@@ -22,4 +24,4 @@ def derivatives(kite, alpha_deg):
 
 def forces(kite, alpha_deg):
     """AVL with its strips equal to awevsm's panels (odd counts made even)."""
-    return avl_run(_even(kite), alpha_deg, nchord=8)
+    return avl_run(even_panels(kite), alpha_deg, nchord=8)

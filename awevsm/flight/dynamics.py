@@ -1,0 +1,153 @@
+"""Linear stability about a trim: the 12-state rigid-body motion in the rotating frame,
+linearised by ``jax.jacfwd`` through the VSM (``docs/trim.md``, §7)."""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from awevsm.flight.balance import GEOMETRY_TO_BODY, frames, full_controls
+from awevsm.flight.problem import (
+    TrimConditions,
+    TrimOptions,
+    TrimResult,
+    control_indices,
+    effective_problem,
+    mass_properties,
+)
+from awevsm.flight.tether import lumped_tether, simple_tether
+from awevsm.vsm.geometry import Kite, reference_values
+from awevsm.vsm.solve import solve as _vsm_solve
+from awevsm.vsm.state import State
+
+__all__ = ["LinearStability", "STABILITY_STATES", "linear_stability"]
+
+_D = GEOMETRY_TO_BODY
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class LinearStability:
+    """Linearised dynamics about a trim (see :func:`linear_stability`).
+
+    Attributes:
+        A: (12, 12) state matrix of ``ds/dt = A s``; the state is
+            :data:`STABILITY_STATES`.
+        eigenvalues: (12,) complex eigenvalues of A [1/s].
+        rhs_at_trim: ds/dt at the trim (≈ 0: the trim is an equilibrium).
+    """
+
+    A: jax.Array
+    eigenvalues: jax.Array
+    rhs_at_trim: jax.Array
+
+
+#: State of the linearised rigid-body model, in the rotating frame.
+STABILITY_STATES = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
+
+
+def _rigid_rhs(kite, conditions, options, xt, s):
+    """Rigid-body equations of motion in the rotating frame R (docs/trim.md, §7).
+
+    ``s`` = (δr (3) CG displacement in R [m], δv (3) CG velocity relative to R [m/s],
+    δΘ (3) roll, pitch, yaw perturbation angles of the body (3-2-1 Euler angles, on top
+    of the trim pitch) [rad], δω (3) body rates relative to the trim rotation, body
+    axes [rad/s]). Frame R rotates at ω = −Ω ẑ_R about the circle axis, which passes
+    at −R0 ŷ_R from the trim CG; the ground station is fixed in R. Quasi-steady VSM
+    aerodynamics; the tether as in the trim (the lumped tether quasi-statically).
+    """
+    idx = control_indices(kite, options)
+    mp = mass_properties(kite)
+    m, cg, inertia, att = mp["mass"], mp["cg"], mp["inertia"], mp["attachment"]
+    U0, R0, eps = xt[0], xt[1], xt[2]
+    u = full_controls(kite, xt[3:6], idx)
+    C0, wind_R, grav_R = frames(conditions)
+    Omega = U0 / R0
+    om_R = jnp.stack([0.0, 0.0, -Omega])
+    dr, dv, ang, dw = s[0:3], s[3:6], s[6:9], s[9:12]
+    ph, th, ps = ang[0], ang[1], ang[2]
+    cph, sph, cth, sth, cps, sps = (
+        jnp.cos(ph),
+        jnp.sin(ph),
+        jnp.cos(th),
+        jnp.sin(th),
+        jnp.cos(ps),
+        jnp.sin(ps),
+    )
+    # Perturbation rotation (3-2-1) from the trim body axes to the perturbed body axes.
+    Rz = jnp.array([[cps, -sps, 0.0], [sps, cps, 0.0], [0.0, 0.0, 1.0]])
+    Ry = jnp.array([[cth, 0.0, sth], [0.0, 1.0, 0.0], [-sth, 0.0, cth]])
+    Rx = jnp.array([[1.0, 0.0, 0.0], [0.0, cph, -sph], [0.0, sph, cph]])
+    C = C0 @ (Rz @ Ry @ Rx)  # R ← perturbed B
+    # Kinematics: position of the CG relative to the circle axis point, velocity.
+    r_axis = jnp.stack([dr[0], R0 + dr[1], dr[2]])
+    v_in = dv + jnp.cross(om_R, r_axis)  # inertial velocity of the CG, R components
+    w_B = C.T @ om_R + dw  # total body angular velocity
+    # Aerodynamics.
+    kite_cg = kite.replace(**{"reference.point": cg})
+    v_air_R = wind_R - v_in
+    v_air_K = _D * (C.T @ v_air_R)
+    V = jnp.sqrt(jnp.sum(v_air_K**2))
+    alpha = jnp.arctan2(v_air_K[2], v_air_K[0])
+    beta = jnp.arctan2(-v_air_K[1], jnp.sqrt(v_air_K[0] ** 2 + v_air_K[2] ** 2))
+    ref = reference_values(kite_cg)
+    rates = jnp.stack([w_B[0] * ref["span"], w_B[1] * ref["chord"], w_B[2] * ref["span"]]) / (2 * V)
+    st = State(alpha=alpha, beta=beta, airspeed=V, rho=conditions.rho, rates=rates, controls=u)
+    res = _vsm_solve(kite_cg, st, options.solver)
+    f_aero = C @ (_D * res.force)
+    m_aero = _D * res.moment
+    # Tether: ground station fixed in R (from the trim geometry).
+    line = conditions.tether
+    a0 = C0 @ (_D * (att - cg))
+    L_t = line.length * (1.0 + eps)
+    d_c = a0[2] + jnp.sqrt(L_t**2 - a0[0] ** 2 - (R0 + a0[1]) ** 2)
+    ground = jnp.stack([0.0, -R0, d_c])
+    r_att_B = _D * (att - cg)
+    p_kite = dr + C @ r_att_B - ground
+    # Velocity of the attachment point (for the tether's drag).
+    if options.tether == "simple":
+        f_teth = simple_tether(p_kite, line, om_R, wind_R, conditions.rho, drag=options.tether_drag)
+    else:
+        f_teth = lumped_tether(p_kite, line, om_R, wind_R, grav_R, conditions.rho, options.lumped).force
+    m_teth = jnp.cross(r_att_B, C.T @ f_teth)
+    f_grav = m * grav_R
+    # Translational: m (a_rel + 2 ω × v_rel + ω × (ω × r)) = F.
+    F = f_aero + f_teth + f_grav
+    a_rel = F / m - 2 * jnp.cross(om_R, dv) - jnp.cross(om_R, jnp.cross(om_R, r_axis))
+    # Rotational (body axes): I ẇ + w × I w = M, and ẇ = ẇ_rel + d/dt(C.T ω_R).
+    M = m_aero + m_teth
+    w_dot = jnp.linalg.solve(inertia, M - jnp.cross(w_B, inertia @ w_B))
+    # d/dt (C.T ω_R) in body axes = −w_rel × (C.T ω_R) (ω_R constant in R).
+    dw_dot = w_dot + jnp.cross(dw, C.T @ om_R)
+    # Euler-angle rates from the relative body rates (3-2-1).
+    ang_dot = jnp.stack([
+        dw[0] + (dw[1] * sph + dw[2] * cph) * jnp.tan(th),
+        dw[1] * cph - dw[2] * sph,
+        (dw[1] * sph + dw[2] * cph) / cth,
+    ])  # fmt: skip
+    return jnp.concatenate([dv, a_rel, ang_dot, dw_dot])
+
+
+def linear_stability(
+    kite: Kite, conditions: TrimConditions, result: TrimResult, options: TrimOptions = TrimOptions()
+) -> LinearStability:
+    """Linearise the rigid-body motion about a trim: ``A = ∂f/∂s`` by ``jax.jacfwd``
+    through the VSM, and its eigenvalues (numpy). Controls are held at their trim
+    values, the tether's ground station fixed in the rotating frame, the
+    aerodynamics quasi-steady. Returns :class:`LinearStability`."""
+    control_indices(kite, options)
+    A, rhs0 = _linearise(kite, *effective_problem(conditions, options), result.x)
+    A = np.asarray(A)
+    return LinearStability(A=A, eigenvalues=np.linalg.eigvals(A), rhs_at_trim=np.asarray(rhs0))
+
+
+@partial(jax.jit, static_argnames=("options",))
+def _linearise(kite, conditions, options, xt):
+    """``(A, f(0))``: the Jacobian of :func:`_rigid_rhs` at the trim and its value."""
+    f = lambda s: _rigid_rhs(kite, conditions, options, xt, s)  # noqa: E731
+    s0 = jnp.zeros(12)
+    return jax.jacfwd(f)(s0), f(s0)

@@ -1,0 +1,423 @@
+"""The ``awevsm validate`` cases: the thesis' validation build-up on the built-in kites.
+
+Each case computes awevsm's numbers beside a reference (analytic, the closed form, or
+AVL through ``optvl`` where it is installed), checks them against a documented
+tolerance and returns a :class:`Case`: a table, a figure and a pass/fail verdict.
+:data:`CASES` names them; :mod:`awevsm.validation.report` runs them and writes the
+report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from awevsm import plots
+from awevsm.analyses.derivatives import stability_derivatives
+from awevsm.analyses.downwash import downwash_angle, rolled_up_downwash
+from awevsm.flight import TrimConditions, TrimOptions, trim
+from awevsm.io.kitefile import apply_overrides, load_kite
+from awevsm.validation import megawes_table as mt
+from awevsm.vsm.circulation import SolverOptions
+from awevsm.vsm.solve import solve
+from awevsm.vsm.state import State
+
+__all__ = ["Case", "CASES"]
+
+
+@dataclasses.dataclass
+class Case:
+    """One validation case's outcome: its table (``header``, ``rows``; a row's last cell
+    the verdict), its figure, whether it passed and against what ``tolerance``."""
+
+    name: str
+    title: str
+    passed: bool
+    tolerance: str
+    header: list
+    rows: list
+    figure: object = None
+    notes: str = ""
+    seconds: float = 0.0
+
+
+def _avl():
+    try:
+        import importlib
+
+        importlib.import_module("optvl")
+    except Exception:  # noqa: BLE001 - optional peer code
+        return None
+    from awevsm.validation import avl_bridge as _avl_bridge
+
+    return _avl_bridge
+
+
+# ----------------------------------------------------------------------------- cases
+
+
+def case_elliptic(quick=False) -> Case:
+    """Elliptic AR 16 wing against the analytic lifting line (thesis §3.2)."""
+    kite = load_kite("elliptic-ar16")
+    AR = 16.0
+    ws = (4, 7, 10) if quick else range(4, 11)
+    rows, ok = [], True
+    a_deg, cl_v, cl_l, cl_a, cd_v, cd_l, cd_a = [], [], [], [], [], [], []
+    for w in ws:
+        st = State.from_velocity([45.0, 0.0, float(w)])
+        a = float(st.alpha)
+        CLa = 2 * np.pi * a / (1 + 2 / AR)
+        CDa = CLa**2 / (np.pi * AR)
+        llt = solve(kite, st, SolverOptions(model="LLT", filaments=3))
+        vsm = solve(kite, st, SolverOptions(model="VSM"))
+        e = float(vsm.CL) ** 2 / (np.pi * AR * float(vsm.CD))
+        p_llt = abs(float(llt.CL) / CLa - 1) < 2e-3 and abs(float(llt.CD) / CDa - 1) < 1e-2
+        p_vsm = abs(e - 1) < 1e-2 and abs(float(vsm.CL) / CLa - 1) < 3e-2
+        ok &= p_llt and p_vsm and bool(llt.converged) and bool(vsm.converged)
+        rows.append(
+            [
+                w,
+                math.degrees(a),
+                CLa,
+                float(llt.CL),
+                float(vsm.CL),
+                CDa,
+                float(llt.CD),
+                float(vsm.CD),
+                e,
+                p_llt and p_vsm,
+            ]
+        )
+        a_deg.append(math.degrees(a))
+        cl_v.append(float(vsm.CL))
+        cl_l.append(float(llt.CL))
+        cl_a.append(CLa)
+        cd_v.append(float(vsm.CD))
+        cd_l.append(float(llt.CD))
+        cd_a.append(CDa)
+    fig = plots.polar_figure(
+        np.array(a_deg),
+        {"VSM": (cl_v, cd_v), "LLT": (cl_l, cd_l)},
+        {"analytic LLT": (cl_a, cd_a)},
+        "Elliptic AR 16, 31 sections",
+    )
+    return Case(
+        "elliptic", "Elliptic wing, AR 16, against the analytic lifting line", ok,
+        "LLT: CL within 0.2 %, CDi within 1 %; VSM: Oswald e within 1 % of 1, CL within 3 %",
+        ["w [m/s]", "α [deg]", "CL analytic", "CL LLT", "CL VSM", "CDi analytic", "CD LLT", "CD VSM", "e VSM", "verdict"],
+        rows, fig,
+        "Vx = 45 m/s, wind z-component w. The VSM lifts ≈1.8 % less than the lifting line: its 3/4-chord "
+        "condition is a lifting-surface correction.",
+    )  # fmt: skip
+
+
+def case_dihedral(quick=False) -> Case:
+    """Clβ against dihedral (thesis Table 2), beside AVL where installed."""
+    base = load_kite("elliptic-ar16")
+    avl = _avl()
+    opts = SolverOptions(wake="body")
+    rows, ok, clb = [], True, []
+    st = State.create(math.radians(2.0), airspeed=45.0)
+    for dih in (5.0, 7.0, 9.0):
+        k = apply_overrides(base, [f"wing.dihedral_deg={dih}"])
+        d = stability_derivatives(k, st, opts).as_dict()
+        # The default (freestream) wake beside AVL's, shown where they differ by more than
+        # the case's tolerance (docs/stability.md, "The default wake").
+        free = stability_derivatives(k, st, SolverOptions()).as_dict()["Clb"]
+        clb.append(d["Clb"])
+        if avl is not None:
+            ref = avl.derivatives(k, 2.0)["Clb"]
+            good = abs(d["Clb"] / ref - 1) < 0.10
+        else:
+            ref, good = float("nan"), True
+        ok &= good
+        shown = free if abs(free / d["Clb"] - 1) > 0.10 else "within 10 %"
+        rows.append([dih, d["Clb"], ref, shown, d["Cnb"], d["CYb"], good])
+    mono = clb[0] > clb[1] > clb[2]
+    ok &= mono
+    rows.append(["monotone", "", "", "", "", "", mono])
+    fig = plots.new_figure(figsize=(5, 3.5))
+    ax = fig.add_subplot()
+    ax.plot([5, 7, 9], clb, "o-", label="awevsm VSM")
+    if avl is not None:
+        ax.plot([5, 7, 9], [r[2] for r in rows[:3]], "k--s", label="AVL (optvl)")
+    ax.set_xlabel("dihedral [deg]")
+    ax.set_ylabel("Clβ [1/rad]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    return Case(
+        "dihedral", "Dihedral effect Clβ (thesis Table 2 geometry)", ok,
+        "Clβ within 10 % of AVL; monotone in dihedral" + ("" if avl else " (AVL not installed: monotonicity only)"),
+        ["dihedral [deg]", "Clβ awevsm", "Clβ AVL", "Clβ freestream wake", "Cnβ", "CYβ", "verdict"], rows, fig,
+        "Body-axis wake (AVL's model); the default freestream wake's Clβ where it differs by more than "
+        "10 %; elliptic AR 16, 31 panels, α = 2°.",
+    )  # fmt: skip
+
+
+def case_downwash(quick=False) -> Case:
+    """Downwash in the symmetry plane against the rolled-up closed form (thesis Fig. 4)."""
+    k = load_kite("elliptic-ar16")
+    cr = float(k.params["wing"]["root_chord"])
+    st = State.create(math.radians(5.0), airspeed=45.0)
+    opts = SolverOptions(wake="body")
+    xc = np.array([0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 40.0, 150.0])
+    pts = np.stack([cr / 4 + cr * xc, 0 * xc, 0 * xc], 1)
+    eps = np.asarray(downwash_angle(k, st, pts, options=opts))
+    CL = float(solve(k, st, opts).CL)
+    ref = rolled_up_downwash(cr * xc, 0 * xc, CL, 16.0, 16.0)
+    ratio = eps / ref
+    near_ok = bool(np.all(np.abs(ratio[xc <= 1.0] - 1) < 0.10))
+    far_ok = abs(eps[-1] / (2 * CL / (np.pi * 16)) - 1) < 0.02
+    rows = [
+        [x, math.degrees(e), math.degrees(r), q - 1] for x, e, r, q in zip(xc, eps, ref, ratio, strict=True)
+    ]
+    fig = plots.downwash_figure(
+        cr * xc, np.degrees(eps), np.degrees(ref), "Elliptic AR 16, α = 5°, symmetry plane"
+    )
+    return Case(
+        "downwash", "Downwash behind the elliptic wing", near_ok and far_ok,
+        "within 10 % of the rolled-up estimate up to 1 chord; far wake within 2 % of the flat-wake value 2CL/(πAR)",
+        ["x / c_root", "ε awevsm [deg]", "ε rolled-up [deg]", "relative difference"], rows, fig,
+        "Beyond ~1.5 chords awevsm's flat, distributed wake gives more downwash than the rolled-up pair "
+        "(+12 % at 2 chords, +24 % far away, the ratio tending to π²/8): the thesis saw the same divergence.",
+    )  # fmt: skip
+
+
+def case_tail_moments(quick=False) -> Case:
+    """Wing + HT moments against the wing alone (thesis §3.4)."""
+    k = load_kite("elliptic-ar16-ht")
+    w = k.without("ht")
+    alphas = [0.0, 2.0, 4.0, 6.0, 8.0]
+    rows = []
+    for a in alphas:
+        st = State.create(math.radians(a), airspeed=30.0)
+        r1, r0 = solve(k, st), solve(w, st)
+        rows.append(
+            {
+                "alpha_deg": a,
+                "CL_with": float(r1.CL),
+                "CL_without": float(r0.CL),
+                "Cm_with": float(r1.Cm),
+                "Cm_without": float(r0.Cm),
+            }
+        )
+    dcm = np.diff([r["Cm_with"] - r["Cm_without"] for r in rows])
+    ok = bool(np.all(dcm < 0))
+    fig = plots.moments_figure(rows, "ht", "elliptic-ar16-ht")
+    table = [[r["alpha_deg"], r["CL_with"], r["CL_without"], r["Cm_with"], r["Cm_without"]] for r in rows]
+    return Case(
+        "tail", "Moments with and without the horizontal tail", ok,
+        "the tail's nose-down moment grows with α (ΔCm decreasing)",
+        ["α [deg]", "CL with HT", "CL wing", "Cm with HT", "Cm wing"], table, fig,
+        "Moment reference point: wing-root leading edge.",
+    )  # fmt: skip
+
+
+def case_avl_forces(quick=False) -> Case:
+    """Wing + HT + VT forces and derivatives against AVL (thesis §3.5, VSM vs VLM)."""
+    avl = _avl()
+    k = load_kite("elliptic-ar16-tails")
+    if avl is not None:
+        k = avl.even_panels(k)  # AVL mirrors half-surfaces: a panel edge on y = 0 (32 wing panels)
+    opts = SolverOptions(wake="body")
+    alphas = [0.0, 2.0, 4.0, 6.0] if not quick else [2.0]
+    rows, ok = [], True
+    cl_v, cl_a = [], []
+    for a in alphas:
+        r = solve(k, State.create(math.radians(a), airspeed=30.0), opts)
+        ref = avl.forces(k, a) if avl else None
+        cl_v.append(float(r.CL))
+        cl_a.append(ref["CL"] if ref else float("nan"))
+        good = True if ref is None else abs(float(r.CL) - ref["CL"]) <= 0.03 * max(abs(ref["CL"]), 0.05)
+        ok &= good
+        rows.append(
+            [
+                a,
+                float(r.CL),
+                ref["CL"] if ref else float("nan"),
+                float(r.Cm),
+                ref["Cm"] if ref else float("nan"),
+                good,
+            ]
+        )
+    fig = plots.polar_figure(
+        np.array(alphas),
+        {"awevsm VSM": (cl_v, [r[3] for r in rows])},
+        {"AVL": (cl_a, [r[4] for r in rows])} if avl else None,
+        "elliptic-ar16-tails: CL and Cm (right)",
+    )
+    fig.axes[1].set_ylabel("Cm")
+    return Case(
+        "vlm", "VSM against a vortex lattice (AVL) on the full kite", ok,
+        "CL within 3 % of AVL" + ("" if avl else " (AVL not installed: not compared)"),
+        ["α [deg]", "CL awevsm", "CL AVL", "Cm awevsm", "Cm AVL", "verdict"], rows, fig,
+        "Body-axis wake; AVL strips = awevsm panels (both give vortices seen from another surface a core of 2 strip widths).",
+    )  # fmt: skip
+
+
+def case_full_kite(quick=False) -> Case:
+    """The full kite with the vertical tail: static stability and symmetry."""
+    k = load_kite("elliptic-ar16-tails")
+    st = State.create(math.radians(4.0), airspeed=30.0)
+    d = stability_derivatives(k, st)
+    v = d.as_dict()
+    r0 = solve(k, st)
+    sym = max(abs(float(r0.CY)), abs(float(r0.Cl)), abs(float(r0.Cn))) < 1e-12
+    checks = [
+        ("Cmα < 0 (pitch stable)", v["Cma"], v["Cma"] < 0),
+        ("Cnβ > 0 (weathercock stable)", v["Cnb"], v["Cnb"] > 0),
+        ("CYβ < 0", v["CYb"], v["CYb"] < 0),
+        ("Clp < 0 (roll damping)", v["Clp"], v["Clp"] < 0),
+        ("Cmq < 0 (pitch damping)", v["Cmq"], v["Cmq"] < 0),
+        ("Cnr < 0 (yaw damping)", v["Cnr"], v["Cnr"] < 0),
+        (
+            "β = 0 symmetric: |CY|,|Cl|,|Cn| < 1e-12",
+            max(abs(float(r0.CY)), abs(float(r0.Cl)), abs(float(r0.Cn))),
+            sym,
+        ),
+        ("static margin (of c_ref)", float(d.static_margin), float(d.static_margin) > 0),
+    ]
+    fig = plots.geometry_figure(k)
+    return Case(
+        "fullkite", "Full kite with the oversized elliptic fin", all(c[2] for c in checks), "signs of a statically stable, damped kite",
+        ["check", "value", "verdict"], [list(c) for c in checks], fig,
+        "AD through the implicit solve (jax.jacfwd); the fin root stands on a tailplane panel edge.",
+    )  # fmt: skip
+
+
+def _with_panels(kite, panels):
+    surfs = tuple(dataclasses.replace(s, panels=p) for s, p in zip(kite.spec.surfaces, panels, strict=True))
+    return dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
+
+
+def case_trim(quick=False) -> Case:
+    """The case ``"trim"``: MegAWES trimmed with both tethers (thesis §4, Table 3).
+    Checks: each trim converges from the default guess to a scaled residual ≤ 1e-9 in
+    ≤ 15 iterations, the thesis' signs hold, and the tether force components of the two
+    models agree within 20 %. ``quick``: wing 16, HT 8, VT 4 panels (the test suite's
+    kite, so its compiled trims are reused)."""
+    kite = load_kite("megawes")
+    if quick:
+        kite = _with_panels(kite, (16, 8, 4))
+    cond = TrimConditions.create(kite, pitch=np.radians(mt.TRIM_PITCH_DEG))
+    rows, res = [], {}
+    for tether in ("simple", "lumped"):
+        r = trim(kite, cond, TrimOptions(tether=tether))
+        res[tether] = r
+        f = np.asarray(r.forces["tether"]) / 1e3
+        ok = bool(r.converged) and float(r.residual) <= 1e-9 and int(r.iterations) <= 15
+        fa, fc = np.asarray(r.forces["aero"]), np.asarray(r.forces["centrifugal"])
+        ok = bool(ok and fa[2] < 0 and f[1] < 0 < fc[1])
+        rows.append(
+            [tether, float(f[0]), float(f[1]), float(f[2]), float(np.linalg.norm(f)), float(r.x[0]),
+             float(r.x[1]), int(r.iterations), f"{float(r.residual):.1e}", ok]
+        )  # fmt: skip
+    fs, fl = np.asarray(res["simple"].forces["tether"]), np.asarray(res["lumped"].forces["tether"])
+    big = np.abs(fs) > 1e-6 * np.linalg.norm(fs)
+    worst = float(np.max(np.abs(fl[big] / fs[big] - 1)))
+    rows.append(["lumped vs simple: largest component difference", "", "", "", "", "", "", "", f"{100 * worst:.2f} %", bool(worst <= 0.2)])  # fmt: skip
+    fig = plots.trim_figure(res["simple"], f"MegAWES ({kite.spec.n_panels} panels), simple tether")
+    return Case(
+        "trim", "Circular-flight trim (thesis §4, Table 3)", all(r[-1] for r in rows),
+        "converged, residual ≤ 1e-9, ≤ 15 iterations, the thesis' signs; tether forces within 20 %",
+        ["tether", "F_Tx [kN]", "F_Ty [kN]", "F_Tz [kN]", "|F_T| [kN]", "U0 [m/s]", "R0 [m]", "iterations",
+         "residual", "verdict"],
+        rows, fig,
+        f"MegAWES, W = 15 m/s, pitch {mt.TRIM_PITCH_DEG:g}°, the thesis' form (no gravity), VSM aerodynamics; forces in the "
+        "rotating frame (x flight direction, y outward, z along the axis to the ground station). "
+        "docs/trim.md.",
+    )  # fmt: skip
+
+
+def case_megawes_table(quick=False) -> Case:
+    """``megawes`` (wing and parasitic items) against the MegAWES wing table."""
+    c = mt.compare(load_kite("megawes"))
+    cl_err, cd_err = np.abs(c["CL_error"]), np.abs(c["CD_error"])
+    band = (c["alpha_deg"] >= -7) & (c["alpha_deg"] <= -3)
+    rows = []
+    for i, a in enumerate(c["alpha_deg"]):
+        good = bool(cd_err[i] <= mt.CD_TOL and cl_err[i] <= (mt.CL_TOL if band[i] else 0.10))
+        rows.append([float(a), c["CL_table"][i], c["CL"][i], 100 * c["CL_error"][i], c["CD_table"][i], c["CD"][i],
+                     100 * c["CD_error"][i], c["CD_parasitic"][i], c["LD_table"][i], c["LD"][i], good])  # fmt: skip
+    fig = plots.new_figure(figsize=(11, 3.5))
+    axes = fig.subplots(1, 3)
+    for ax, (y, yt, label) in zip(
+        axes[:2], ((c["CL"], c["CL_table"], "C_L"), (c["CD"], c["CD_table"], "C_D")), strict=True
+    ):
+        ax.plot(c["alpha_deg"], y, "o-", label="awevsm (VSM + items)")
+        ax.plot(c["alpha_deg"], yt, "k--s", label="MegAWES table")
+        ax.set_xlabel("body α [deg]")
+        ax.set_ylabel(label)
+    axes[1].plot(c["alpha_deg"], c["CD"] - c["CD_parasitic"], ":", label="awevsm wing (VSM) only")
+    axes[2].plot(c["CD"], c["CL"], "o-", label="awevsm")
+    axes[2].plot(c["CD_table"], c["CL_table"], "k--s", label="MegAWES table")
+    axes[2].set_xlabel("C_D")
+    axes[2].set_ylabel("C_L")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return Case(
+        "megawes_table", "MegAWES against its published aero table", all(r[-1] for r in rows),
+        "CD within 15 % over α = −9…3°; CL within 5 % over −7…−3° and within 10 % elsewhere on the table",
+        ["α [deg]", "CL table", "CL awevsm", "CL error [%]", "CD table", "CD awevsm", "CD error [%]",
+         "CD items", "L/D table", "L/D awevsm", "verdict"],
+        rows, fig,
+        "Wing alone with the kite's parasitic items (the tails have tables of their own in MegAWES), "
+        "V = 47.47 m/s, coefficients on the wing's S and MAC. The table's CL slope, 5.99 /rad, is above "
+        "the lifting-line bound of an AR 12.1 wing (2π/(1 + 2/AR) = 5.39 /rad); the VSM's is 5.01 /rad, so "
+        "CL cannot be within 5 % over the whole table. CD includes the fitted 'table-residual' item, the "
+        "table's lift-dependent drag that the VSM lacks (megawes.toml).",
+    )  # fmt: skip
+
+
+def case_megawes_trim(quick=False) -> Case:
+    """``megawes`` trimmed at W = 15 m/s beside MegAWES' published operating points."""
+    kite = load_kite("megawes")
+    if quick:
+        kite = _with_panels(kite, (16, 8, 4))
+    pitch = mt.TRIM_PITCH_DEG
+    r = trim(kite, TrimConditions.create(kite, pitch=math.radians(pitch), wind=15.0), TrimOptions())
+    op = mt.OPERATING
+    u0, r0, t = float(r.U0), float(r.R0), float(r.tether_tension)
+    alpha = math.degrees(float(r.alpha))
+    lo, hi = op["circle_radius"]
+    rows = [
+        ["converged (residual)", f"{float(r.residual):.1e}", "", bool(r.converged)],
+        ["R0 [m]", r0, f"{lo}–{hi} (circle inputs) ± 5 %", bool(0.95 * lo <= r0 <= 1.05 * hi)],
+        ["tether tension [kN]", t / 1e3, f"≤ {op['traction_setpoint'] / 1e3:.0f} (traction set-point)",
+         bool(t <= op["traction_setpoint"])],
+        ["tension / design load", t / op["design_load"], "< 1 (design load 1665 kN)", bool(t < op["design_load"])],
+        ["α [deg]", alpha, f"≤ {op['alpha_max_deg']} (alphaMax)", bool(alpha <= op["alpha_max_deg"])],
+        ["U0 [m/s]", u0, f"{op['loiter_speed']} (loiter) – {op['initial_speed']} (initial)",
+         "outside: no reel-out (see notes)"],
+        ["ΔCL elevator, aileron, rudder", ", ".join(f"{v:+.3f}" for v in np.asarray(r.x[3:])), "", "info"],
+    ]  # fmt: skip
+    return Case(
+        "megawes_trim", "MegAWES realistic trim against its published operating points",
+        all(v[-1] for v in rows if isinstance(v[-1], bool)),
+        "converged; R0 within the published circles ± 5 %; tension ≤ the traction set-point and < the design load; "
+        "α ≤ alphaMax",
+        ["quantity", "awevsm", "MegAWES", "verdict"], rows,
+        plots.trim_figure(r, f"megawes ({kite.spec.n_panels} panels), W 15 m/s, pitch {pitch:g}°"),
+        f"W = 15 m/s, pitch {pitch}° (so that α stays within the table's data and alphaMax), simple tether "
+        "with its drag, the thesis' form (docs/trim.md §7). The trim holds the tether length fixed; MegAWES "
+        "reels out during traction, which lowers the apparent wind: Loyd's optimum reel-out (W/3) gives 2/3 of "
+        "the fixed-tether speed.",
+    )  # fmt: skip
+
+
+CASES = {
+    "elliptic": case_elliptic,
+    "dihedral": case_dihedral,
+    "downwash": case_downwash,
+    "tail": case_tail_moments,
+    "vlm": case_avl_forces,
+    "fullkite": case_full_kite,
+    "trim": case_trim,
+    "megawes_table": case_megawes_table,
+    "megawes_trim": case_megawes_trim,
+}
