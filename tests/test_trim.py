@@ -20,8 +20,9 @@ import awevsm
 import awevsm.flight as T
 from awevsm.cli import trim as trim_cli
 from awevsm.flight.parameters import apply_parameter
-from awevsm.flight.problem import effective_problem
+from awevsm.flight.problem import effective_problem, iteration_status
 from awevsm.flight.sensitivity import implicit_sensitivities
+from awevsm.status import Status
 
 TOL = 1e-9
 MAX_IT = 15
@@ -70,6 +71,25 @@ def test_converges_from_default_guess(base):
     assert bool(base.aero_converged) and bool(base.tether_converged)
     x = base.unknowns()
     assert 50 < x["U0"] < 400 and 50 < x["R0"] < 997 and 0 < x["eps_t"] < 0.1
+
+
+def test_result_nests_one_status_per_solve(base):
+    # The LM's, the VSM's and the tether's statuses; the flat names read them.
+    for st in (base.status, base.aero_status, base.tether_status):
+        assert isinstance(st, Status) and st.reason_name == "converged"
+    assert float(base.residual) == float(base.status.residual)
+    assert int(base.iterations) == int(base.status.iterations)
+    assert bool(base.converged) == bool(base.status.converged & base.aero_status.converged)
+    assert int(base.tether_status.iterations) == 0  # the simple tether does not iterate
+
+
+def test_iteration_status_reasons_follow_status_create():
+    conv = np.array([True, False, False, False])
+    res = np.array([1e-12, np.nan, 1e-3, 1e-3])
+    it = np.array([3, 4, 30, 7])
+    host = iteration_status(np, conv, res, it, 30)
+    assert list(host.reason_name) == ["converged", "nonfinite", "max_iter", "stalled"]
+    np.testing.assert_array_equal(host.reason, np.asarray(Status.create(conv, res, it, 30).reason))
 
 
 def test_forces_physics_and_signs(kite, cond, base):

@@ -3,6 +3,8 @@ values, and the kite and conditions with one of them set."""
 
 from __future__ import annotations
 
+from typing import Literal, get_args
+
 import jax
 import jax.numpy as jnp
 
@@ -11,6 +13,7 @@ from awevsm.flight.problem import TrimConditions
 from awevsm.vsm.geometry import Kite, build_panels, surface_slices
 
 __all__ = [
+    "SensitivityParameter",
     "SENSITIVITY_PARAMETERS",
     "GEOMETRY_PARAMETERS",
     "scale_surface_area",
@@ -35,11 +38,16 @@ def scale_surface_area(kite: Kite, surface: str, area_ratio) -> Kite:
     return kite.replace(**kw)
 
 
-#: Parameters understood by :func:`trim_sensitivities`.
-SENSITIVITY_PARAMETERS = ("wind", "pitch", "mass", "attachment", "tail_area", "tether_length", "rho")
+#: The name of a parameter of :func:`~awevsm.flight.trim_sensitivities`.
+SensitivityParameter = Literal["wind", "pitch", "mass", "attachment", "tail_area", "tether_length", "rho"]
+
+#: Parameters understood by :func:`~awevsm.flight.trim_sensitivities`.
+SENSITIVITY_PARAMETERS: tuple[str, ...] = get_args(SensitivityParameter)
 
 
-def apply_parameter(kite: Kite, conditions: TrimConditions, name: str, value, tail: str = "ht"):
+def apply_parameter(
+    kite: Kite, conditions: TrimConditions, name: SensitivityParameter, value, tail: str = "ht"
+):
     """``(kite, conditions)`` with the :data:`SENSITIVITY_PARAMETERS` entry ``name`` set
     to ``value`` (SI, radians; ``tail_area`` scales surface ``tail`` at constant aspect
     ratio). Differentiable in ``value``."""
@@ -66,7 +74,7 @@ def _surface_area(kite, name):
     return jax.lax.stop_gradient(jnp.sum(panels.chord[sl] * panels.width[sl]))
 
 
-def parameter_value(kite: Kite, conditions: TrimConditions, name: str, tail: str = "ht"):
+def parameter_value(kite: Kite, conditions: TrimConditions, name: SensitivityParameter, tail: str = "ht"):
     """Current value of a :data:`SENSITIVITY_PARAMETERS` entry (SI, radians)."""
     if name in ("wind", "pitch", "rho"):
         return getattr(conditions, name)

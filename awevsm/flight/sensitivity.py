@@ -3,6 +3,7 @@ trim, and the residual's Jacobian ∂r/∂x."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import partial
 
 import jax
@@ -12,7 +13,12 @@ import numpy as np
 from awevsm.errors import InputError
 from awevsm.flight.balance import trim_residual
 from awevsm.flight.evaluation import host_evaluation
-from awevsm.flight.parameters import SENSITIVITY_PARAMETERS, apply_parameters, parameter_value
+from awevsm.flight.parameters import (
+    SENSITIVITY_PARAMETERS,
+    SensitivityParameter,
+    apply_parameters,
+    parameter_value,
+)
 from awevsm.flight.problem import (
     TrimConditions,
     TrimOptions,
@@ -31,7 +37,7 @@ def trim_sensitivities(
     kite: Kite,
     conditions: TrimConditions,
     options: TrimOptions = TrimOptions(),
-    parameters=("wind", "pitch", "mass", "attachment", "tail_area"),
+    parameters: Sequence[SensitivityParameter] = ("wind", "pitch", "mass", "attachment", "tail_area"),
     tail: str = "ht",
 ) -> dict:
     """Derivatives of the trim unknowns (:data:`UNKNOWNS`) w.r.t. design and operating
