@@ -294,7 +294,7 @@ def _surface_cd0(s: dict, where: str, src: str, params: dict):
 
 def _parse_trim(data: dict, src: str) -> float | None:
     """``[trim]``: the kite's default trim pitch θ [rad] (``pitch_deg`` in the file), the
-    pitch at which :meth:`awevsm.flight.trim.TrimConditions.create` and ``awevsm trim`` trim it
+    pitch at which :meth:`awevsm.TrimConditions.create` and ``awevsm trim`` trim it
     unless told otherwise; None without the table (θ = 0)."""
     t = data.get("trim")
     if t is None:
