@@ -1,3 +1,4 @@
+# ruff: noqa: E402, I001
 """awevsm: a differentiable Vortex Step Method for fixed-wing airborne-wind-energy kites.
 
 Importing awevsm enables JAX's 64-bit mode (``jax_enable_x64``): every array the
@@ -13,66 +14,88 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
-from awevsm._compile import compile_policy, set_compile_policy  # noqa: E402
-from awevsm.analyses.batch import grid  # noqa: E402
-from awevsm.analyses.continuation import Sweep, sweep_alpha  # noqa: E402
-from awevsm.analyses.derivatives import Derivatives, stability_derivatives  # noqa: E402
-from awevsm.analyses.frozen import FrozenSystem, freeze, solve_frozen  # noqa: E402
-from awevsm.analyses.sweep import sweep  # noqa: E402  (the function shadows the module name)
-from awevsm.compilation_cache import enable_compilation_cache  # noqa: E402
-from awevsm.errors import InputError  # noqa: E402
+# model: the kite, its panels, the flight state and the solver's options
+from awevsm.io.kitefile import load_kite as load_kite
+from awevsm.io.kitefile import parse_kite as parse_kite
+from awevsm.io.kitefile import builtin_kites as builtin_kites
+from awevsm.io.kitefile import apply_overrides as apply_overrides
+from awevsm.vsm.geometry import Kite as Kite
+from awevsm.vsm.geometry import Panels as Panels
+from awevsm.vsm.geometry import build_panels as build_panels
+from awevsm.vsm.geometry import reference_values as reference_values
+from awevsm.vsm.state import State as State
+from awevsm.vsm.circulation import SolverOptions as SolverOptions
 
-# Flight: the circular-flight trim, its sensitivities and linear stability.
-from awevsm.flight import LinearStability as LinearStability  # noqa: E402
-from awevsm.flight import TrimConditions as TrimConditions  # noqa: E402
-from awevsm.flight import TrimOptions as TrimOptions  # noqa: E402
-from awevsm.flight import TrimResult as TrimResult  # noqa: E402
-from awevsm.flight import linear_stability as linear_stability  # noqa: E402
-from awevsm.flight import trim as trim  # noqa: E402  (the function; the package is awevsm.flight)
-from awevsm.flight import trim_sensitivities as trim_sensitivities  # noqa: E402
-from awevsm.io.kitefile import apply_overrides, builtin_kites, load_kite, parse_kite  # noqa: E402
-from awevsm.status import Status  # noqa: E402
-from awevsm.vsm.circulation import SolverOptions  # noqa: E402
-from awevsm.vsm.geometry import Kite, Panels, build_panels, reference_values  # noqa: E402
-from awevsm.vsm.result import Result  # noqa: E402
-from awevsm.vsm.solve import solve  # noqa: E402
-from awevsm.vsm.state import State  # noqa: E402
+# one solve: the VSM at one flight state (or a batch of them)
+from awevsm.vsm.solve import solve as solve
+from awevsm.vsm.result import Result as Result
+from awevsm.status import Status as Status
+
+# many solves: sweeps, continuation, a frozen vortex system, stability derivatives
+from awevsm.analyses.sweep import sweep as sweep
+from awevsm.analyses.batch import grid as grid
+from awevsm.analyses.continuation import sweep_alpha as sweep_alpha
+from awevsm.analyses.continuation import Sweep as Sweep
+from awevsm.analyses.frozen import freeze as freeze
+from awevsm.analyses.frozen import solve_frozen as solve_frozen
+from awevsm.analyses.frozen import FrozenSystem as FrozenSystem
+from awevsm.analyses.derivatives import stability_derivatives as stability_derivatives
+from awevsm.analyses.derivatives import Derivatives as Derivatives
+
+# trim: crosswind circular flight: the trim, its sensitivities, linear stability (package awevsm.flight)
+from awevsm.flight import trim as trim
+from awevsm.flight import TrimConditions as TrimConditions
+from awevsm.flight import TrimOptions as TrimOptions
+from awevsm.flight import TrimResult as TrimResult
+from awevsm.flight import trim_sensitivities as trim_sensitivities
+from awevsm.flight import linear_stability as linear_stability
+from awevsm.flight import LinearStability as LinearStability
+
+# utilities: errors and compilation
+from awevsm.errors import InputError as InputError
+from awevsm._compile import compile_policy as compile_policy
+from awevsm._compile import set_compile_policy as set_compile_policy
+from awevsm.compilation_cache import enable_compilation_cache as enable_compilation_cache
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "InputError",
-    "Kite",
-    "Panels",
-    "Derivatives",
-    "FrozenSystem",
-    "Result",
-    "SolverOptions",
-    "State",
-    "Status",
-    "Sweep",
-    "apply_overrides",
-    "build_panels",
-    "builtin_kites",
-    "compile_policy",
-    "set_compile_policy",
-    "enable_compilation_cache",
+    # model
     "load_kite",
     "parse_kite",
+    "builtin_kites",
+    "apply_overrides",
+    "Kite",
+    "Panels",
+    "build_panels",
     "reference_values",
+    "State",
+    "SolverOptions",
+    # one solve
     "solve",
+    "Result",
+    "Status",
+    # many solves
+    "sweep",
+    "grid",
+    "sweep_alpha",
+    "Sweep",
     "freeze",
     "solve_frozen",
+    "FrozenSystem",
     "stability_derivatives",
-    "sweep_alpha",
-    "grid",
-    "sweep",
-    # flight
+    "Derivatives",
+    # trim
+    "trim",
     "TrimConditions",
     "TrimOptions",
     "TrimResult",
-    "trim",
     "trim_sensitivities",
     "linear_stability",
     "LinearStability",
+    # utilities
+    "InputError",
+    "compile_policy",
+    "set_compile_policy",
+    "enable_compilation_cache",
 ]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import awevsm
+from awevsm.io.polar_files import read_polar_csv
 from awevsm.vsm import polars
 from awevsm.vsm.geometry import control_matrix
 
@@ -176,7 +177,7 @@ def test_invalid_controls_name_the_field(edit, field):
 
 
 def test_polar_control_needs_delta_polars():
-    plain = polars.read_polar_csv("alpha_deg,cl,cd,cm\n-10,-1,0.01,0\n0,0,0.01,0\n10,1,0.01,0\n", name="p")
+    plain = read_polar_csv("alpha_deg,cl,cd,cm\n-10,-1,0.01,0\n0,0,0.01,0\n10,1,0.01,0\n", name="p")
     data = copy.deepcopy(KITE)
     data["surfaces"][1]["airfoil"] = "plain"
     data["controls"][0]["model"] = "polar"

@@ -8,13 +8,7 @@ from awevsm.validation.avl_geometry import avl_run
 def even_panels(kite):
     """The kite with every mirrored surface's panel count made even: AVL mirrors
     half-surfaces, so awevsm's panels then have an edge on y = 0 as AVL's strips do."""
-    import dataclasses
-
-    surfs = tuple(
-        dataclasses.replace(s, panels=s.panels + (s.panels % 2 if s.mirror else 0))
-        for s in kite.spec.surfaces
-    )
-    return dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
+    return kite.with_panels([s.panels + (s.panels % 2 if s.mirror else 0) for s in kite.spec.surfaces])
 
 
 def derivatives(kite, alpha_deg):

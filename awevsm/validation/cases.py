@@ -288,11 +288,6 @@ def case_full_kite(quick=False) -> Case:
     )  # fmt: skip
 
 
-def _with_panels(kite, panels):
-    surfs = tuple(dataclasses.replace(s, panels=p) for s, p in zip(kite.spec.surfaces, panels, strict=True))
-    return dataclasses.replace(kite, spec=dataclasses.replace(kite.spec, surfaces=surfs))
-
-
 def case_trim(quick=False) -> Case:
     """The case ``"trim"``: MegAWES trimmed with both tethers (thesis §4, Table 3).
     Checks: each trim converges from the default guess to a scaled residual ≤ 1e-9 in
@@ -301,7 +296,7 @@ def case_trim(quick=False) -> Case:
     kite, so its compiled trims are reused)."""
     kite = load_kite("megawes")
     if quick:
-        kite = _with_panels(kite, (16, 8, 4))
+        kite = kite.with_panels((16, 8, 4))
     cond = TrimConditions.create(kite, pitch=np.radians(mt.TRIM_PITCH_DEG))
     rows, res = [], {}
     for tether in ("simple", "lumped"):
@@ -378,7 +373,7 @@ def case_megawes_trim(quick=False) -> Case:
     """``megawes`` trimmed at W = 15 m/s beside MegAWES' published operating points."""
     kite = load_kite("megawes")
     if quick:
-        kite = _with_panels(kite, (16, 8, 4))
+        kite = kite.with_panels((16, 8, 4))
     pitch = mt.TRIM_PITCH_DEG
     r = trim(kite, TrimConditions.create(kite, pitch=math.radians(pitch), wind=15.0), TrimOptions())
     op = mt.OPERATING

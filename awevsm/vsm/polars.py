@@ -9,7 +9,7 @@ Two kinds of airfoil exist:
 * tables: read from the project's CSV files (columns ``alpha_deg, cl, cd, cm`` and
   optionally ``delta_deg``, the flap deflection) or from XFOIL/XFLR5 polar files by
   :mod:`awevsm.io.polar_files` (``read_polar_csv``, ``read_xfoil_polar``,
-  ``load_airfoil``, ``available_airfoils``; importable from this module too). See
+  ``load_airfoil``, ``available_airfoils``). See
   ``docs/polars.md``.
 
 Interpolation (``docs/polars.md``):
@@ -403,19 +403,3 @@ def lift_and_slope(polars: PolarSet, index, alpha: jax.Array, delta=None, weight
     in one pass. Arguments as :func:`evaluate`."""
     v, dv = _evaluate(polars, index, alpha, delta, weight, ("cl",), True)
     return v[:, 0], dv[:, 0]
-
-
-# ------------------------------------------------------------------ the polar files
-
-#: The file readers, in :mod:`awevsm.io.polar_files`; importable from here too.
-READERS = ("available_airfoils", "load_airfoil", "read_polar_csv", "read_xfoil_polar")
-
-
-def __getattr__(name):
-    # The readers live in awevsm.io (files in, tables out); importing them lazily keeps
-    # this module free of a dependency on awevsm.io.
-    if name in READERS:
-        from awevsm.io import polar_files
-
-        return getattr(polar_files, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
