@@ -2,10 +2,8 @@
 
 A jitted call pays for every leaf of its arguments: the C++ dispatch flattens the
 pytrees, checks each leaf's type, shape and placement, and hands each buffer to the
-executable. For the 47 leaves of a 31-panel kite with its cached geometry that is
-about 15 µs of a 0.2 ms solve (a trivial jitted function: 28 µs with those 47
-leaves, 13 µs with one buffer instead; docs/solver.md, Performance). The arrays that
-stay the same between calls are therefore concatenated once, and the compiled function
+executable, a cost that grows with the number of leaves and is a noticeable share of
+a small solve (benchmarks/results/solver_performance_log.md). The arrays that stay the same between calls are therefore concatenated once, and the compiled function
 takes them apart again with static slices, which XLA fuses into their consumers.
 
 Leaves are grouped by their trailing dimensions and stacked along the first, so each
@@ -104,7 +102,7 @@ def pack(tree, alone=lambda path: False) -> tuple[tuple[jax.Array, ...], Layout]
     shapes = tuple(tuple(int(d) for d in np.shape(x)) for x in leaves)
     layout = Layout(treedef, shapes, tuple(bool(alone(jax.tree_util.keystr(p))) for p, _ in flat))
     # On the host, in NumPy: eager jnp reshapes and concatenations would each compile a
-    # small program on first use (0.14 s of a 31-panel kite's first solve).
+    # small program on first use.
     parts = [[] for _ in layout.groups]
     for x, (g, _, n) in zip(leaves, layout.slots(), strict=True):
         parts[g].append(np.reshape(np.asarray(x), (n, *layout.groups[g][0])))

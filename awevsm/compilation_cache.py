@@ -1,7 +1,7 @@
 """JAX's persistent compilation cache, for processes that start often.
 
-Compiling one solve takes about 2 s on the benchmark machine (docs/solver.md), and a
-new Python process compiles again: every ``awevsm`` command, every notebook kernel
+Compiling a solve takes seconds (benchmarks/results/first_call.md), and a new Python
+process compiles again: every ``awevsm`` command, every notebook kernel
 restart. JAX can keep the compiled programs on disk and load them instead; the cache
 key covers the program, the JAX and XLA versions, the flags and the device, so a
 changed kite structure, option or awevsm version compiles afresh and never reuses a
