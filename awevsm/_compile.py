@@ -37,14 +37,22 @@ program before it can look it up, which is most of a warm command-line call.
 the command line) keeps each compiled program as a serialized executable, keyed by the
 program's name, its static arguments, the structure, shapes and dtypes of its other
 arguments, the tier, the backend, the jax and jaxlib versions and a hash of awevsm's
-own source: a later process loads it without tracing. A file that fails to load is
-compiled again and replaced.
+own source: a later process loads it without tracing. A file that fails to load, or
+whose executable fails at its first call, is deleted and the program compiled again
+(noted in this module's debug log).
+
+Only a program XLA compiled in this process is stored. One that JAX's persistent cache
+gave (another process or checkout compiled it first, and this store had no file for it
+yet) serializes without its machine code on XLA:CPU: a later process would load it and
+fail at its first run (``NOT_FOUND: Function …_kernel not found``). Such a program is
+not stored; later processes get it from JAX's cache as this one did.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import logging
 import math
 import os
 import pickle
@@ -96,13 +104,26 @@ def compile_policy() -> str:
 
 _store: Path | None = None
 _lapack_ready = False
+_log = logging.getLogger(__name__)
+#: Programs JAX's persistent compilation cache has given this process so far.
+_persistent_cache_hits = 0
+_listening = False
+
+
+def _count_cache_hit(event: str, **kwargs) -> None:
+    global _persistent_cache_hits
+    if event == "/jax/compilation_cache/cache_hits":
+        _persistent_cache_hits += 1
 
 
 def set_executable_store(path: str | os.PathLike | None) -> Path | None:
     """Keep compiled programs as serialized executables in ``path`` (None: off);
     returns the previous directory. See the module docstring."""
-    global _store
+    global _store, _listening
     old, _store = _store, (None if path is None else Path(path))
+    if _store is not None and not _listening:
+        jax.monitoring.register_event_listener(_count_cache_hit)
+        _listening = True
     return old
 
 
@@ -225,6 +246,7 @@ class Program:
         self._moved_up = False
         self._seen: set = set()  # signatures looked up in the executable store
         self._loaded: dict = {}  # signature → executable loaded from the store
+        self._unproven: dict = {}  # signature → file of a loaded executable not yet run
 
     def __call__(self, *args, **static):
         if not _cpu():
@@ -233,8 +255,11 @@ class Program:
         if _store is not None:
             key = self._key(args, static)
             loaded = self._from_store(key)
-            if loaded is not None:
+            if loaded is not None and key not in self._unproven:
                 return loaded(*args)
+            if loaded is not None and (out := self._first_run(key, loaded, args)) is not None:
+                return out
+        hits = _persistent_cache_hits
         self._calls += 1
         if not self._moved_up and not self.quick_only and _policy != "quick":
             if _policy == "optimised" or self._calls > self._threshold:
@@ -251,7 +276,7 @@ class Program:
             else:  # compile ≈ first call − second call; run ≈ second call
                 self._threshold = TIER_UP_RATIO * max(self._t_first - dt, 0.0) / max(dt, 1e-6)
         if key is not None:
-            self._save(f, key, args, static)
+            self._save(f, key, args, static, hits)
         return out
 
     def _key(self, args, static):
@@ -259,25 +284,48 @@ class Program:
         return (tree, tuple(map(_leaf_key, leaves)), tuple(sorted(static.items())))
 
     def _tier_name(self) -> str:
-        return "optimised" if self._moved_up else "quick"
+        # Under the "optimised" policy the first call already compiles optimised, so
+        # that is the tier its stored file has.
+        if self._moved_up or (_policy == "optimised" and not self.quick_only):
+            return "optimised"
+        return "quick"
 
     def _from_store(self, key):
         loaded = self._loaded.get(key)
         if loaded is None and key not in self._seen:
             self._seen.add(key)
-            loaded = _load(_store_path(self.name, key, self._tier_name()))
+            path = _store_path(self.name, key, self._tier_name())
+            loaded = _load(path)
             if loaded is not None:
                 self._loaded[key] = loaded
+                self._unproven[key] = path
         return loaded
 
-    def _save(self, f, key, args, static):
+    def _first_run(self, key, loaded, args):
+        """The first call of an executable loaded from the store, run to completion:
+        one that fails (it loads, but lacks the code of a kernel, say) is dropped with
+        its file, and None returned, so that the caller compiles the program."""
+        path = self._unproven.pop(key)
+        try:
+            return jax.block_until_ready(loaded(*args))
+        except jax.errors.JaxRuntimeError as e:
+            _log.debug("stored executable %s failed at its first call (%s): compiling it again", path, e)
+            del self._loaded[key]
+            path.unlink(missing_ok=True)
+            return None
+
+    def _save(self, f, key, args, static, hits):
         tier = self._tier_name()
         if ("saved", tier, key) in self._seen:
             return
         self._seen.add(("saved", tier, key))
         # The jit call compiled this program; lowering again and compiling hit JAX's
         # caches, and give the executable to serialize.
-        _save(_store_path(self.name, key, tier), f.lower(*args, **static).compile())
+        compiled = f.lower(*args, **static).compile()
+        if _persistent_cache_hits != hits:  # not compiled here: no machine code to store
+            _log.debug("%s came from JAX's persistent cache: not stored", self.name)
+            return
+        _save(_store_path(self.name, key, tier), compiled)
 
     def tier(self) -> str:
         """``"quick"`` or ``"optimised"``: the tier of the next call's program."""

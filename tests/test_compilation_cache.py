@@ -131,3 +131,71 @@ def test_executable_store_loads_what_it_saved_and_replaces_a_damaged_file(tmp_pa
         assert len(list(tmp_path.glob("t-*.bin"))) == 1
     finally:
         _compile.set_executable_store(old)
+
+
+# A small program with a LAPACK call and a few kernels, in a process of its own: JAX's
+# persistent cache (every program stored, whatever its compile time) in argv[1], the
+# executable store in argv[2]. "damage" then overwrites the stored file with the same
+# program as JAX's cache gives it back: it loads, but has no machine code.
+_STORE_SCRIPT = """
+import pathlib, pickle, sys
+import jax
+jax.config.update("jax_compilation_cache_dir", sys.argv[1])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
+import jax.numpy as jnp
+import numpy as np
+from awevsm import _compile
+
+def f(a, b):
+    x = jnp.linalg.solve(a, b) + jnp.arange(4.0)
+    return jnp.where(x > 0, jnp.sin(x), jnp.cos(x))
+
+_compile.set_executable_store(sys.argv[2])
+a, b = np.eye(4) + 0.1, np.arange(4.0)
+print(np.asarray(_compile.Program(f, name="t")(a, b)).tolist())
+if sys.argv[3:] == ["damage"]:
+    from jax.experimental import serialize_executable
+    jax.clear_caches()
+    again = jax.jit(f, compiler_options=_compile.QUICK).lower(a, b).compile()
+    (path,) = pathlib.Path(sys.argv[2]).glob("t-*.bin")
+    path.write_bytes(pickle.dumps(serialize_executable.serialize(again)))
+"""
+
+
+def _run_store_script(jax_cache, store, *args):
+    env = {**os.environ, "AWEVSM_COMPILE": "quick"}
+    env.pop("JAX_COMPILATION_CACHE_DIR", None)
+    res = subprocess.run(
+        [sys.executable, "-c", _STORE_SCRIPT, str(jax_cache), str(store), *args],
+        env=env,
+        cwd=jax_cache.parent,  # awevsm as this process imports it, not one in the working directory
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    return json.loads(res.stdout)
+
+
+def test_a_program_from_jax_cache_is_not_stored(tmp_path):
+    """Another store (another checkout, or a static argument the program does not use)
+    finds the program in JAX's cache: that executable serializes without its machine
+    code, so it is not stored, and a later process gets it from JAX's cache again
+    (it failed with NOT_FOUND: Function …_kernel not found)."""
+    jax_cache, mine, other = tmp_path / "jax", tmp_path / "mine", tmp_path / "other"
+    first = _run_store_script(jax_cache, mine)
+    assert len(list(mine.glob("t-*.bin"))) == 1
+    assert _run_store_script(jax_cache, other) == first
+    assert _run_store_script(jax_cache, other) == first
+    assert not list(other.glob("t-*.bin"))
+    assert _run_store_script(jax_cache, mine) == first
+
+
+def test_a_stored_program_that_fails_at_its_first_call_is_compiled_again(tmp_path):
+    """A stored file that loads but fails when run (here: no machine code) is dropped
+    at the first call, which compiles the program instead."""
+    jax_cache, store = tmp_path / "jax", tmp_path / "store"
+    first = _run_store_script(jax_cache, store, "damage")
+    assert _run_store_script(jax_cache, store) == first
+    assert not list(store.glob("t-*.bin"))  # JAX's cache gave it: not stored again
+    assert _run_store_script(jax_cache, store) == first
