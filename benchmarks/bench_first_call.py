@@ -152,7 +152,7 @@ def _run_cli(python: str, src: Path, args: list[str], cache: str | None) -> floa
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as cwd:  # optvl (validate's AVL) writes beside its cwd
         p = subprocess.run(
-            [python, "-c", "import sys; from awevsm.cli.app import main; sys.exit(main())", *args],
+            [python, "-c", "import sys; from awevsm.cli import main; sys.exit(main())", *args],
             env=env, capture_output=True, text=True, cwd=cwd,
         )  # fmt: skip
     dt = time.perf_counter() - t0
