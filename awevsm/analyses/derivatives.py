@@ -167,7 +167,8 @@ def stability_derivatives(kite: Kite, state: State, options: SolverOptions = Sol
             raise InputError(
                 "controls", state.controls.shape[-1], f"{len(names)} values, one per control {list(names)}"
             )
-        state = dataclasses.replace(state, controls=jnp.zeros(len(names)))  # controls at neutral
+        # controls at neutral; NumPy zeros: an eager jnp.zeros compiles a program of its own
+        state = dataclasses.replace(state, controls=np.zeros(len(names)))
     fast = state_jacobian(kite, state, options)
     if fast is not None:  # concrete: the solve's state Jacobian, shared with jax.grad of solve
         d = _from_state_jacobian(*fast, state)

@@ -8,8 +8,10 @@ small cache keyed on the identity of the kite's spec and parameter arrays.
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import jax
+import numpy as np
 
 from awevsm import _compile, _flat
 from awevsm.vsm.circulation import SolverOptions
@@ -28,6 +30,19 @@ def _geometry_impl(kite: Kite, options: SolverOptions):
 
 #: It runs once per kite: it stays quick (``awevsm._compile``).
 _geometry = _compile.Program(_geometry_impl, ("options",), quick_only=True, name="awevsm.vsm.geometry")
+
+
+def _host_geometry(kite: Kite, options: SolverOptions):
+    """``(panels, fixed)`` of a concrete kite with the wake along V∞, built in NumPy on
+    the host by the same formulas as :func:`_geometry_impl`: run once per kite, a
+    compiled program would cost its compilation for each new structure and give
+    nothing back. Placed on the device once, as the program's output would be."""
+    params = {s.name: {k: np.asarray(v) for k, v in kite.params[s.name].items()} for s in kite.spec.surfaces}
+    host = dataclasses.replace(kite, params=params)
+    panels = build_panels(host, xp=np)
+    fixed = fixed_induction(host, panels, options, panels.control_points(options.model), True, xp=np)
+    with jax.core.eval_context():  # a concrete kite inside someone's trace: still concrete arrays
+        return jax.device_put((panels, fixed))
 
 
 #: The state-independent geometry of the concrete kites solved last,
@@ -84,7 +99,7 @@ def cached_geometry(kite: Kite, options: SolverOptions):
         return hit[2]
     if not all(isinstance(x, jax.Array) and not isinstance(x, jax.core.Tracer) for x in leaves):
         return None
-    geometry = _geometry(kite, options=options)
+    geometry = _geometry(kite, options=options) if options.wake == "body" else _host_geometry(kite, options)
     arrays = jax.tree_util.tree_leaves(geometry)
     if any(isinstance(x, jax.core.Tracer) for x in arrays):
         return None  # a concrete kite inside someone's jit: the arrays belong to that trace

@@ -127,11 +127,11 @@ def aic_at_points(points, kite: Kite, panels: Panels, state: State, options: Sol
     )  # fmt: skip
 
 
-def _aic_fixed(points, kite: Kite, panels: Panels, options: SolverOptions, on_ac=False):
+def _aic_fixed(points, kite: Kite, panels: Panels, options: SolverOptions, on_ac=False, xp=jnp):
     """The wake-direction-independent parts of :func:`aic_at_points` (``vortex.induction_fixed``)."""
     surf = panel_component(kite.spec)
     return vortex.induction_fixed(
-        kite_lattice(kite, panels, options), points, _point_surface(surf, points.shape[0]), on_ac
+        kite_lattice(kite, panels, options), points, _point_surface(surf, points.shape[0]), on_ac, xp
     )
 
 
@@ -139,7 +139,7 @@ def _point_surface(surf: np.ndarray, m: int) -> np.ndarray:
     return surf if m == surf.shape[0] else np.concatenate([surf] * (m // surf.shape[0]))
 
 
-def induction_points(panels: Panels, options: SolverOptions, cp, with_ac: bool):
+def induction_points(panels: Panels, options: SolverOptions, cp, with_ac: bool, xp=jnp):
     """The points of :func:`_induction` and their ``on_ac`` mask: the control points,
     and (VSM, ``with_ac``) the aerodynamic centres after them, one kernel over 2N
     points (LLT: the control points are the aerodynamic centres)."""
@@ -150,13 +150,14 @@ def induction_points(panels: Panels, options: SolverOptions, cp, with_ac: bool):
     n = panels.n
     own = np.zeros((2 * n, n), dtype=bool)
     own[n:] = np.eye(n, dtype=bool)
-    return jnp.concatenate([cp, panels.ac]), own
+    return xp.concatenate([cp, panels.ac]), own
 
 
-def fixed_induction(kite: Kite, panels: Panels, options: SolverOptions, cp, with_ac: bool):
-    """:func:`_aic_fixed` at the points of :func:`_induction`."""
-    points, on_ac = induction_points(panels, options, cp, with_ac)
-    return _aic_fixed(points, kite, panels, options, on_ac)
+def fixed_induction(kite: Kite, panels: Panels, options: SolverOptions, cp, with_ac: bool, xp=jnp):
+    """:func:`_aic_fixed` at the points of :func:`_induction` (``xp=numpy``: on the host,
+    from NumPy panels)."""
+    points, on_ac = induction_points(panels, options, cp, with_ac, xp)
+    return _aic_fixed(points, kite, panels, options, on_ac, xp)
 
 
 def _induction(

@@ -38,13 +38,13 @@ __all__ = [
 _EPS2 = 1e-30
 
 
-def _norm(v):
+def _norm(v, xp=jnp):
     """|v| over a trailing axis of 3 (safe at zero), elementwise: no reduction kernel."""
-    return jnp.sqrt(dot3(v, v) + _EPS2)
+    return xp.sqrt(dot3(v, v) + _EPS2)
 
 
-def _unit(v):
-    return v / _norm(v)[..., None]
+def _unit(v, xp=jnp):
+    return v * (1.0 / _norm(v, xp))[..., None]
 
 
 @jax.tree_util.register_dataclass
@@ -144,53 +144,53 @@ def surface_sections(spec: SurfaceSpec):
     return parametric_sections if spec.kind == "parametric" else explicit_sections
 
 
-def _surface_panels(spec: SurfaceSpec, p: dict):
+def _surface_panels(spec: SurfaceSpec, p: dict, xp=jnp):
     edge_t, mid_t = spec.stations()
     runs = spec.runs()
     if len(runs) == 1:
-        return _strip_panels(spec, p, edge_t, mid_t)
+        return _strip_panels(spec, p, edge_t, mid_t, xp)
     # A root gap: each half is its own strip of horseshoes (edges of its own).
     parts, e = [], 0
     for a, b in runs:
-        parts.append(_strip_panels(spec, p, edge_t[e : e + b - a + 1], mid_t[a:b]))
+        parts.append(_strip_panels(spec, p, edge_t[e : e + b - a + 1], mid_t[a:b], xp))
         e += b - a + 1
-    return {k: jnp.concatenate([q[k] for q in parts], axis=0) for k in parts[0]}
+    return {k: xp.concatenate([q[k] for q in parts], axis=0) for k in parts[0]}
 
 
-def _strip_panels(spec: SurfaceSpec, p: dict, edge_t: np.ndarray, mid_t: np.ndarray):
+def _strip_panels(spec: SurfaceSpec, p: dict, edge_t: np.ndarray, mid_t: np.ndarray, xp=jnp):
     """Panels of one unbroken strip, edges at the stations edge_t (static)."""
     sections = surface_sections(spec)
-    le_e, c_e, th_e = sections(spec, p, edge_t)
-    le_m, c_m, th_m = sections(spec, p, mid_t)
+    le_e, c_e, th_e = sections(spec, p, edge_t, xp=xp)
+    le_m, c_m, th_m = sections(spec, p, mid_t, xp=xp)
 
     ex = np.array([1.0, 0.0, 0.0])
     # Spanwise direction of each panel, projected normal to x (streamwise sections).
     d_le = le_e[1:] - le_e[:-1]
-    span_vec = jnp.stack([jnp.zeros_like(d_le[:, 0]), d_le[:, 1], d_le[:, 2]], axis=-1)
-    width = _norm(span_vec)
-    c_pad = jnp.concatenate([c_m[:1], c_m, c_m[-1:]])
+    span_vec = xp.stack([xp.zeros_like(d_le[:, 0]), d_le[:, 1], d_le[:, 2]], axis=-1)
+    width = _norm(span_vec, xp)
+    c_pad = xp.concatenate([c_m[:1], c_m, c_m[-1:]])
     edge_chord = 0.5 * (c_pad[:-1] + c_pad[1:])
-    w_pad = jnp.concatenate([width[:1], width, width[-1:]])
+    w_pad = xp.concatenate([width[:1], width, width[-1:]])
     edge_width = 0.5 * (w_pad[:-1] + w_pad[1:])
-    y_hat = span_vec / width[:, None]
-    n_mid = jnp.stack([jnp.zeros_like(y_hat[:, 0]), -y_hat[:, 2], y_hat[:, 1]], axis=-1)  # x̂ × ŷ
+    y_hat = span_vec * (1.0 / width)[:, None]
+    n_mid = xp.stack([xp.zeros_like(y_hat[:, 0]), -y_hat[:, 2], y_hat[:, 1]], axis=-1)  # x̂ × ŷ
     # Edge normals: mean of the adjacent panels' normals (ends: their only panel).
-    n_pad = jnp.concatenate([n_mid[:1], n_mid, n_mid[-1:]], axis=0)
-    n_edge = _unit(n_pad[:-1] + n_pad[1:])
+    n_pad = xp.concatenate([n_mid[:1], n_mid, n_mid[-1:]], axis=0)
+    n_edge = _unit(n_pad[:-1] + n_pad[1:], xp)
 
     def chord_dir(theta, n):
-        return jnp.cos(theta)[:, None] * ex - jnp.sin(theta)[:, None] * n
+        return xp.cos(theta)[:, None] * ex - xp.sin(theta)[:, None] * n
 
     cd_e = chord_dir(th_e, n_edge)
     qc_e = le_e + 0.25 * c_e[:, None] * cd_e
     te_e = le_e + c_e[:, None] * cd_e
     x_hat = chord_dir(th_m, n_mid)
-    z_hat = jnp.sin(th_m)[:, None] * ex + jnp.cos(th_m)[:, None] * n_mid
+    z_hat = xp.sin(th_m)[:, None] * ex + xp.cos(th_m)[:, None] * n_mid
     # The aerodynamic centre lies on the panel's own bound vortex, at the fraction of
     # the panel where its station sits: a panel that spans a dihedral kink (the root
     # panel of an odd panel count) is straight from A to B, and a point off that line
     # would see its own bound vortex.
-    frac = jnp.asarray((mid_t - edge_t[:-1]) / (edge_t[1:] - edge_t[:-1]))[:, None]
+    frac = xp.asarray((mid_t - edge_t[:-1]) / (edge_t[1:] - edge_t[:-1]))[:, None]
     ac = (1 - frac) * qc_e[:-1] + frac * qc_e[1:]
     return dict(
         A=qc_e[:-1], B=qc_e[1:], A_te=te_e[:-1], B_te=te_e[1:], ac=ac,
@@ -214,13 +214,17 @@ def surface_ends(spec: SurfaceSpec, p: dict) -> list[tuple[np.ndarray, float]]:
     return out
 
 
-def build_panels(kite: Kite) -> Panels:
+def build_panels(kite: Kite, xp=jnp) -> Panels:
     """Discretise every surface of ``kite`` and concatenate the panels.
 
-    Pure and jittable; differentiable in all of ``kite.params``.
+    Pure and jittable; differentiable in all of ``kite.params``. ``xp=numpy``: on the
+    host, for concrete parameters given as NumPy arrays (nothing to compile; the same
+    operations, so the same numbers to rounding).
     """
-    parts = [_surface_panels(s, kite.params[s.name]) for s in kite.spec.surfaces]
-    panels = Panels(**{k: jnp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
+    parts = [_surface_panels(s, kite.params[s.name], xp) for s in kite.spec.surfaces]
+    panels = Panels(**{k: xp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
+    if xp is np:
+        return panels
     # Fused into their (M, N) consumers, XLA would evaluate the stations' sin/cos once
     # per matrix entry (awevsm._xla).
     return materialize(panels)

@@ -151,12 +151,12 @@ def semi_infinite(p, a, d, delta):
     return cx * k, cy * k, cz * k
 
 
-def _split(x, axis):
+def _split(x, axis, xp=jnp):
     """(…, 3) array → tuple of components, with a broadcasting axis inserted."""
-    return tuple(jnp.expand_dims(x[..., i], axis) for i in range(3))
+    return tuple(xp.expand_dims(x[..., i], axis) for i in range(3))
 
 
-def _edge_sides(left: np.ndarray):
+def _edge_sides(left: np.ndarray, xp=jnp):
     """Functions taking (M, E) per-edge columns to the (M, N) columns of each panel's
     left and right edge, by static slices (one contiguous run of edges per surface)
     instead of gathers."""
@@ -165,7 +165,7 @@ def _edge_sides(left: np.ndarray):
 
     def side(x, off):
         parts = [x[:, r[0] + off : r[-1] + 1 + off] for r in runs]
-        return jnp.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
+        return xp.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
 
     return (lambda x: side(x, 0)), (lambda x: side(x, 1))
 
@@ -198,7 +198,7 @@ def induction_components(lattice: Lattice, points, wake_dir, point_surface=None,
     return tuple(bound[i] + gr(trail[i]) - gl(trail[i]) for i in range(3))
 
 
-def induction_fixed(lattice: Lattice, points, point_surface=None, skip_own_bound=False):
+def induction_fixed(lattice: Lattice, points, point_surface=None, skip_own_bound=False, xp=jnp):
     """The part of the induction matrix that does not depend on the wake direction.
 
     Returns ``(bound, origin, d2_edge)``: ``bound``, three (M, N) arrays, holds the
@@ -208,16 +208,17 @@ def induction_fixed(lattice: Lattice, points, point_surface=None, skip_own_bound
     to the points and their unit vectors; ``d2_edge`` the squared cores of those
     filaments, (1, E) or (M, E). Only the semi-infinite filaments depend on the wake
     direction (:func:`induction_from_fixed`), so a solve whose geometry is fixed can
-    build this once. Arguments as :func:`induction_components`.
+    build this once. Arguments as :func:`induction_components`; ``xp=numpy`` builds it
+    on the host from NumPy panels (the same operations as the traced path).
     """
-    bound, origin, leg, d2_edge = _parts(lattice, points, point_surface, skip_own_bound)
+    bound, origin, leg, d2_edge = _parts(lattice, points, point_surface, skip_own_bound, xp)
     if leg is not None:
-        gl, gr = _edge_sides(lattice.left_index)
+        gl, gr = _edge_sides(lattice.left_index, xp)
         bound = tuple(bound[i] + gr(leg[i]) - gl(leg[i]) for i in range(3))
     return bound, origin, d2_edge
 
 
-def _parts(lattice: Lattice, points, point_surface, skip_own_bound):
+def _parts(lattice: Lattice, points, point_surface, skip_own_bound, xp=jnp):
     """Bound vortices (M, N), the semi-infinite filaments' ``origin = (r, u)``, the
     per-edge legs to the trailing edge (M, E) or None (3 filaments), edge cores δ²."""
     panels, core, filaments, core_cross = lattice.panels, lattice.core, lattice.filaments, lattice.core_cross
@@ -227,28 +228,28 @@ def _parts(lattice: Lattice, points, point_surface, skip_own_bound):
     # Squared cores; the kernels only need δ².
     d2_bound = ((core * panels.chord) ** 2)[None, :]
     if point_surface is not None and core_cross > 0.0:
-        cross_b = jnp.asarray(np.asarray(point_surface)[:, None] != np.asarray(panel_surface)[None, :])
-        d2_bound = d2_bound + jnp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0)
-    d2_edge = _edge_core2(lattice, point_surface)
+        cross_b = xp.asarray(np.asarray(point_surface)[:, None] != np.asarray(panel_surface)[None, :])
+        d2_bound = d2_bound + xp.where(cross_b, (core_cross * panels.width)[None, :] ** 2, 0.0)
+    d2_edge = _edge_core2(lattice, point_surface, xp)
     left = lattice.left_index
     # Point-to-edge vectors and their unit vectors are computed once per (point, edge)
     # and shared by the bound vortices (A, B are edges) and the trailing legs.
-    r, u = _to_points(points, panels.edges)
-    gl, gr = _edge_sides(left)
+    r, u = _to_points(points, panels.edges, xp)
+    gl, gr = _edge_sides(left, xp)
     r0 = tuple((panels.B - panels.A)[None, :, i] for i in range(3))
-    bound = _seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound)
+    bound = _seg(tuple(map(gl, r)), tuple(map(gl, u)), tuple(map(gr, r)), tuple(map(gr, u)), r0, d2_bound, xp)
     if skip_own_bound is not False:
         mask = np.eye(panels.A.shape[0], dtype=bool) if skip_own_bound is True else np.asarray(skip_own_bound)
-        keep = jnp.asarray(~mask, dtype=float)
+        keep = xp.asarray(~mask, dtype=float)
         bound = tuple(keep * x for x in bound)
     if filaments == 3:
         return bound, (r, u), None, d2_edge
-    rt, ut = _to_points(points, panels.edges_te)
+    rt, ut = _to_points(points, panels.edges_te, xp)
     leg0 = tuple((panels.edges_te - panels.edges)[None, :, i] for i in range(3))
-    return bound, (rt, ut), _seg(r, u, rt, ut, leg0, d2_edge), d2_edge
+    return bound, (rt, ut), _seg(r, u, rt, ut, leg0, d2_edge, xp), d2_edge
 
 
-def _edge_core2(lattice: Lattice, point_surface):
+def _edge_core2(lattice: Lattice, point_surface, xp=jnp):
     """Squared cores of the trailing filaments, (1, E), or (M, E) with cross cores."""
     panels, core, edge_surface, core_cross = (
         lattice.panels,
@@ -258,18 +259,18 @@ def _edge_core2(lattice: Lattice, point_surface):
     )
     d2_edge = ((core * panels.edge_chord) ** 2)[None, :]
     if point_surface is not None and core_cross > 0.0:
-        cross_e = jnp.asarray(np.asarray(point_surface)[:, None] != np.asarray(edge_surface)[None, :])
-        d2_edge = d2_edge + jnp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0)
+        cross_e = xp.asarray(np.asarray(point_surface)[:, None] != np.asarray(edge_surface)[None, :])
+        d2_edge = d2_edge + xp.where(cross_e, (core_cross * panels.edge_width)[None, :] ** 2, 0.0)
     return d2_edge
 
 
-def _to_points(points, ends):
+def _to_points(points, ends, xp=jnp):
     """Vectors from ``ends`` (E, 3) to ``points`` (M, 3) and their unit vectors,
     3-tuples of (M, E); one reciprocal norm instead of three divisions."""
-    px, py, pz = _split(points, 1)
-    ex, ey, ez = _split(ends, 0)
+    px, py, pz = _split(points, 1, xp)
+    ex, ey, ez = _split(ends, 0, xp)
     r = (px - ex, py - ey, pz - ez)
-    inv = 1.0 / jnp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + _EPS2)
+    inv = 1.0 / xp.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + _EPS2)
     return r, (r[0] * inv, r[1] * inv, r[2] * inv)
 
 
@@ -294,7 +295,7 @@ def induction_from_fixed(lattice: Lattice, fixed, wake_dir):
     return tuple(bound[i] + gr(sm[i]) - gl(sm[i]) for i in range(3))
 
 
-def _seg(r1, u1, r2, u2, r0, d2):
+def _seg(r1, u1, r2, u2, r0, d2, xp=jnp):
     """``segment`` from the point-to-end vectors r and their unit vectors u."""
     cx = r1[1] * r2[2] - r1[2] * r2[1]
     cy = r1[2] * r2[0] - r1[0] * r2[2]
@@ -302,7 +303,7 @@ def _seg(r1, u1, r2, u2, r0, d2):
     c2 = cx * cx + cy * cy + cz * cz
     l2 = d2 * (r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2])
     fac = r0[0] * (u1[0] - u2[0]) + r0[1] * (u1[1] - u2[1]) + r0[2] * (u1[2] - u2[2])
-    k = fac * _INV_FOUR_PI / jnp.sqrt(c2 * c2 + l2 * l2 + _EPS2 * _EPS2)
+    k = fac * _INV_FOUR_PI * (1.0 / xp.sqrt(c2 * c2 + l2 * l2 + _EPS2 * _EPS2))
     return cx * k, cy * k, cz * k
 
 
