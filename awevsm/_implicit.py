@@ -13,11 +13,12 @@ def is_zero(t) -> bool:
     return isinstance(t, SymbolicZero)
 
 
-def jvp_nonzero(fn, primals, tangents):
+def jvp_nonzero(fn, primals, tangents, has_aux: bool = False):
     """Tangent of ``fn(primals)`` along ``tangents``, a pytree like ``primals`` whose
     leaves may be ``SymbolicZero`` (a ``custom_jvp`` rule with ``symbolic_zeros``):
     those leaves are held constant, so nothing is computed for them downstream. None
-    when every leaf is zero."""
+    when every leaf is zero. ``has_aux``: ``fn`` returns ``(out, aux)``, and the result
+    is ``(tangent of out, aux)``, aux a primal value computed in the same pass."""
     p_leaves, treedef = jax.tree_util.tree_flatten(primals)
     t_leaves = treedef.flatten_up_to(tangents)
     live = [i for i, t in enumerate(t_leaves) if not is_zero(t)]
@@ -30,7 +31,8 @@ def jvp_nonzero(fn, primals, tangents):
             leaves[i] = x
         return fn(jax.tree_util.tree_unflatten(treedef, leaves))
 
-    return jax.jvp(of_live, [p_leaves[i] for i in live], [t_leaves[i] for i in live])[1]
+    out = jax.jvp(of_live, [p_leaves[i] for i in live], [t_leaves[i] for i in live], has_aux=has_aux)
+    return (out[1], out[2]) if has_aux else out[1]
 
 
 def root_tangent(residual, x, args, tangents):

@@ -348,12 +348,19 @@ def _root_jvp(static, primals, tangents):
     problem, gamma0, known = primals
     dproblem = tangents[0]
     gamma, aux = _root(static, problem, gamma0, known)
+    def minus_target(pr):
+        # F = Γ − target with Γ held at the root: ∂F/∂θ·dθ = −d target. The target's
+        # U-gradient at the root, for the Jacobian, comes from the same evaluation.
+        target, grad, _ = _target(static, _velocity(gamma, pr), pr)
+        return -target, grad
+
     # Symbolic zeros: the fields of the problem that do not move (the geometry, in a
     # derivative with respect to the state) are held constant in ∂F/∂θ·dθ.
-    dF = jvp_nonzero(lambda pr: residual(static, gamma, pr), problem, dproblem)
-    if dF is None:
+    out = jvp_nonzero(minus_target, problem, dproblem, has_aux=True)
+    if out is None:
         return (gamma, aux), (jnp.zeros_like(gamma), jnp.zeros_like(aux))
-    lu = lu_factor(static.options, jacobian(static, gamma, problem))
+    dF, grad = out
+    lu = lu_factor(static.options, _jacobian_from_grad(grad, problem.aic))
     dgamma = -lu_solve(static.options, lu, dF)
     return (gamma, aux), (dgamma, jnp.zeros_like(aux))
 
