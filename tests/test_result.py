@@ -118,6 +118,36 @@ def test_geometry_is_built_once_per_concrete_kite_and_follows_changes():
     assert float(np.max(longer.ac[:, 1])) > 5.9
 
 
+@pytest.mark.parametrize(
+    "opts", [awevsm.SolverOptions(), awevsm.SolverOptions(filaments=3), awevsm.SolverOptions(model="LLT")]
+)
+def test_host_geometry_equals_the_traced_formulas(opts):
+    """A concrete kite's cached geometry is built in NumPy on the host; the traced
+    formulas (a traced kite, grad w.r.t. its parameters) give the same arrays to
+    rounding. Two surfaces, so the cross-component cores are in it."""
+    kite = awevsm.load_kite("elliptic-ar16-ht")
+    geometry_cache.clear_geometry_cache()
+    host = geometry_cache.known_geometry(kite, opts)
+
+    def traced(k):
+        panels = awevsm.build_panels(k)
+        return panels, induction.fixed_induction(k, panels, opts, panels.control_points(opts.model), True)
+
+    ref = jax.jit(traced)(kite)
+    assert jax.tree_util.tree_structure(host) == jax.tree_util.tree_structure(ref)
+    (bound, (r, u), d2), (bound_ref, (r_ref, u_ref), d2_ref) = host[1], ref[1]
+    # Each panel array at its own scale; the three components of a vector field at the
+    # field's (a component that is zero up to rounding is no scale of its own).
+    panels, panels_ref = jax.tree_util.tree_leaves(host[0]), jax.tree_util.tree_leaves(ref[0])
+    pairs = [((a,), (b,)) for a, b in zip(panels, panels_ref, strict=True)]
+    pairs += [(bound, bound_ref), (r, r_ref), (u, u_ref), ((d2,), (d2_ref,))]
+    for got, want in pairs:
+        scale = max(float(np.max(np.abs(w))) for w in want)
+        for a, b in zip(got, want, strict=True):
+            assert isinstance(a, jax.Array) and not isinstance(a, jax.core.Tracer)
+            np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=1e-14 * scale)
+
+
 def test_no_geometry_cache_for_numpy_leaves_or_a_traced_kite():
     """(Derivatives with respect to the kite, through panels built inside the solve,
     are checked against finite differences in tests/test_autodiff.py.)"""

@@ -348,6 +348,7 @@ def _root_jvp(static, primals, tangents):
     problem, gamma0, known = primals
     dproblem = tangents[0]
     gamma, aux = _root(static, problem, gamma0, known)
+
     def minus_target(pr):
         # F = Γ − target with Γ held at the root: ∂F/∂θ·dθ = −d target. The target's
         # U-gradient at the root, for the Jacobian, comes from the same evaluation.
