@@ -54,7 +54,10 @@ _SETUP_SOLVE = (
     "st = awevsm.State.create(alpha=np.deg2rad(5.0), airspeed=40.0)\n"
 )
 _SETUP_TRIM = _SETUP_SOLVE + (
-    "import awevsm.flight as T\ncond = T.TrimConditions.create(kite, wind=15.0)\n"
+    "import importlib\n"
+    "# awevsm exports the trim API; a baseline before the restructuring has it in awevsm.trim\n"
+    "T = awevsm if hasattr(awevsm, 'TrimConditions') else importlib.import_module('awevsm.trim')\n"
+    "cond = T.TrimConditions.create(kite, wind=15.0)\n"
 )
 ROWS = {
     "solve": (_SETUP_SOLVE, "float(awevsm.solve(kite, st).CL)"),
