@@ -239,8 +239,8 @@ def xfoil_table(text: str, name: str, delta_deg: float = 0.0) -> AirfoilTable:
 
 
 def _builtin_dir():
-    # polars/ at the top of the source tree is the package awevsm.io.data.polars
-    # (pyproject.toml maps it), installed or editable alike.
+    # Package data, so a source tree, an editable and a wheel install read the same files
+    # (the top-level polars/ is a link to this folder).
     return resources.files("awevsm.io.data.polars")
 
 

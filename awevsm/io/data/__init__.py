@@ -1,2 +1,2 @@
 """Data shipped with awevsm: ``kites/`` (built-in kite files) and ``polars/`` (airfoil polars,
-the top-level ``polars/`` folder of the source tree)."""
+linked from the top-level ``polars/`` of the source tree)."""
