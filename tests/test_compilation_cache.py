@@ -81,10 +81,11 @@ def test_cli_second_run_loads_the_solve_and_prints_the_same(tmp_path):
     store = executable_store(cache)
     entries = sorted(p.name for p in cache.iterdir())
     programs = sorted(p.name for p in store.iterdir())
-    # The concrete solve's program and the geometry's, as executables awevsm loads
-    # without tracing (awevsm._compile), and in JAX's cache.
+    # The concrete solve's program, as an executable awevsm loads without tracing
+    # (awevsm._compile), and in JAX's cache. A concrete kite's geometry is built on the
+    # host (NumPy), so it has no program to store.
     assert any(name.startswith("awevsm.solve-") for name in programs), programs
-    assert any(name.startswith("awevsm.vsm.geometry-") for name in programs), programs
+    assert not any(name.startswith("awevsm.vsm.geometry-") for name in programs), programs
     assert any(name.startswith("jit__solve_flat_impl-") for name in entries), entries
     second = run()
     assert sorted(p.name for p in cache.iterdir()) == entries
