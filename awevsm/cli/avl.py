@@ -26,14 +26,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("file", metavar="FILE.avl", help="output file")
     p.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
     p.add_argument("--nchord", type=int, default=8, metavar="N", help="chordwise vortices (default 8)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a kite parameter in file units, e.g. wing.dihedral_deg=5 (repeatable)",
-    )
+    common.add_set_option(p)
     p = subparsers.add_parser(
         "import-avl",
         help="write a kite file from an AVL input file",

@@ -155,14 +155,7 @@ def kite_options() -> Parser:
         help="trailing legs along V∞ (default) or along body x as AVL; with 'body' a sweep shares one "
         "vortex system and runs about ten times faster (docs/scale.md)",
     )  # fmt: skip
-    common.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a kite parameter in file units, e.g. wing.dihedral_deg=5 (repeatable)",
-    )
+    add_set_option(common)
     # Hidden: the Newton iteration limit (lets tests force non-convergence).
     common.add_argument("--max-iter", dest="max_iter", type=int, default=None, help=argparse.SUPPRESS)
     return common
@@ -328,3 +321,15 @@ def report_not_converged(points) -> int:
 def one_line(text: str) -> str:
     """``text`` with its whitespace runs (newlines included) made single spaces."""
     return " ".join(str(text).split())
+
+
+def add_set_option(parser) -> None:
+    """The ``--set KEY=VALUE`` kite-parameter override, repeatable (``args.overrides``)."""
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a kite parameter in file units, e.g. wing.dihedral_deg=5 (repeatable)",
+    )
