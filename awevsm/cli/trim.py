@@ -3,7 +3,8 @@
 ``add_trim_parser(subparsers)`` adds the subcommand to an argparse parser;
 ``trim_command(args)`` runs it and returns the exit status: 0 converged, 2 bad input
 (a one-line ``awevsm: error: ...`` on stderr naming the field), 3 the trim did not
-converge (the result is still printed). Angles are degrees on the command line.
+converge (the result is still printed, and why, from
+:func:`awevsm.flight.trim_diagnosis`, on stderr and in the JSON's ``diagnosis``). Angles are degrees on the command line.
 With ``--json`` stdout holds only the JSON document.
 
 Stand-alone use (until the subcommand is wired into ``awevsm.cli``)::
@@ -246,6 +247,12 @@ def trim_command(args) -> int:
         kite, cond, opts = _setup(args)
         r = T.trim(kite, cond, opts)
         doc = result_document(kite, cond, opts, r)
+        if not doc["converged"]:
+            d = T.trim_diagnosis(kite, cond, r, opts)
+            doc["diagnosis"] = {
+                "reason": d.reason, "message": d.message, "surfaces": list(d.surfaces),
+                "panels": list(d.panels), "controls": d.controls,
+            }  # fmt: skip
         if args.json:
             print(json.dumps(doc, indent=2, allow_nan=True))
         else:
@@ -258,7 +265,8 @@ def trim_command(args) -> int:
         return EXIT_INPUT
     if not doc["converged"]:
         print(
-            f"awevsm: trim did not converge (residual {doc['residual']:.2e} after {doc['iterations']} iterations)",
+            f"awevsm: trim did not converge (residual {doc['residual']:.2e} after {doc['iterations']} iterations)"
+            f"; {doc['diagnosis']['reason']}: {doc['diagnosis']['message']}",
             file=sys.stderr,
         )
         return EXIT_NOT_CONVERGED

@@ -12,6 +12,7 @@ Modules, in the order the data flows:
 * :mod:`~awevsm.flight.levenberg_marquardt`: the Levenberg–Marquardt loops.
 * :mod:`~awevsm.flight.evaluation`: the host loop's compiled evaluations.
 * :mod:`~awevsm.flight.solve`: :func:`trim`, its implicitly differentiated root.
+* :mod:`~awevsm.flight.diagnosis`: :func:`trim_diagnosis`, why a trim did not converge.
 * :mod:`~awevsm.flight.sensitivity`: :func:`trim_sensitivities`, :func:`residual_jacobian`.
 * :mod:`~awevsm.flight.dynamics`: :func:`linear_stability` (12 rigid-body states).
 
@@ -21,6 +22,9 @@ function :func:`awevsm.trim`; for the same reason no module here is named ``trim
 
 from awevsm.flight.balance import trim_breakdown as trim_breakdown
 from awevsm.flight.balance import trim_residual as trim_residual
+from awevsm.flight.diagnosis import DIAGNOSES as DIAGNOSES
+from awevsm.flight.diagnosis import TrimDiagnosis as TrimDiagnosis
+from awevsm.flight.diagnosis import trim_diagnosis as trim_diagnosis
 from awevsm.flight.dynamics import STABILITY_STATES as STABILITY_STATES
 from awevsm.flight.dynamics import LinearStability as LinearStability
 from awevsm.flight.dynamics import linear_stability as linear_stability
@@ -45,6 +49,9 @@ __all__ = [
     "TrimResult",
     "UNKNOWNS",
     "trim",
+    "trim_diagnosis",
+    "TrimDiagnosis",
+    "DIAGNOSES",
     "initial_guess",
     "trim_residual",
     "trim_breakdown",

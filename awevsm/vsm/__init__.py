@@ -11,6 +11,7 @@ concrete kite), :mod:`~awevsm.vsm.problem` (the :class:`~awevsm.vsm.circulation.
 of a state), :mod:`~awevsm.vsm.circulation` and :mod:`~awevsm.vsm.linalg` (the Γ
 residual, its Newton solve and implicit rule), :mod:`~awevsm.vsm.loads` and
 :mod:`~awevsm.vsm.parasitic` (forces and moments), :mod:`~awevsm.vsm.result` (the
-:class:`~awevsm.vsm.result.Result` and its packed buffer), :mod:`~awevsm.vsm.solve`
+:class:`~awevsm.vsm.result.Result` and its packed buffer), :mod:`~awevsm.vsm.sections`
+(each section of a Γ solution against its polar's stall, for diagnosis), :mod:`~awevsm.vsm.solve`
 (the public :func:`~awevsm.solve`, batches on one vortex system, the state Jacobian).
 """
