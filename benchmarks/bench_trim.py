@@ -48,6 +48,10 @@ os.environ.setdefault("AWEVSM_COMPILE", "optimised")
 
 import awevsm
 import awevsm.flight as T
+from awevsm.flight.balance import kinematics
+from awevsm.flight.problem import effective_problem
+from awevsm.vsm.geometry import surface_slices
+from awevsm.vsm.sections import section_report
 
 T_TRIM_MS = 50.0
 T_PANELS = 60
@@ -352,21 +356,44 @@ def reel_out(out):
     for name, r in (("simple", rs), ("lumped", rl)):
         out.append(f"| {name} | {_fmt_x(r)} | {float(r.tether_tension) / 1e3:.1f} |")
     out.append("\n### Gravity form (elevation 26.9°, the top of the circle)\n")
-    out.append("| v_r [m/s] | U0 [m/s] | R0 [m] | ε_t | ΔC_L e | ΔC_L a | ΔC_L r | β [°] | \\|F_T\\| [kN] |")
-    out.append("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    out.append(
+        "| v_r [m/s] | U0 [m/s] | R0 [m] | ε_t | ΔC_L e | ΔC_L a | ΔC_L r | β [°] | \\|F_T\\| [kN] | "
+        "fin-tip α_eff [°] | fin-tip ∂F/∂Γ |"
+    )
+    out.append("|---:|" + "---:|" * 10)
     og = T.TrimOptions(gravity=True)
-    for v in (0.0, 2.0, 3.0, 4.0):
-        r = trim(v, o=og)
+    fin = surface_slices(kite.spec)["vt"]
+    tips = [fin.start, fin.stop - 1]
+    why = []
+    x = None
+    # Warm-started from the last converged trim: the fin tips' approach to the fold.
+    for v in (0.0, 2.0, 3.0, 3.02, 3.04, 3.06, 3.08, 3.10, 4.0):
+        cv = cond.replace(reel_out=v)
+        r = T.trim(kite, cv, og, guess=x)
         if not bool(r.converged):
+            d = T.trim_diagnosis(kite, cv, r, og)
             out.append(
                 f"| {v:g} | not converged (residual {float(r.residual):.1e}, aero converged "
                 f"{bool(r.aero_converged)}, β {np.degrees(float(r.beta)):.1f}°, ΔC_L rudder "
-                f"{float(r.x[5]):+.2f}) |"
+                f"{float(r.x[5]):+.3f}): {d.reason} |"
             )
+            why.append(f"- v_r = {v:g} m/s: {d.message}")
             continue
+        x = np.asarray(r.x)
+        c, o = effective_problem(cv, og)
+        kin = kinematics(kite, c, x, o)
+        s = section_report(kin["kite_cg"], kin["state"], awevsm.solve(kin["kite_cg"], kin["state"], o.solver).gamma, o.solver)
         out.append(
-            f"| {v:g} | {_fmt_x(r)} | {np.degrees(float(r.beta)):.2f} | {float(r.tether_tension) / 1e3:.1f} |"
+            f"| {v:g} | {_fmt_x(r)} | {np.degrees(float(r.beta)):.2f} | {float(r.tether_tension) / 1e3:.1f} | "
+            + ", ".join(f"{np.degrees(s.alpha_eff[i]):.2f}" for i in tips)
+            + " | "
+            + ", ".join(f"{s.diagonal[i]:.3f}" for i in tips)
+            + " |"
         )
+    out.append(
+        "\nEach trim starts from the last converged one. `trim_diagnosis` of the rows that do not "
+        "converge:\n\n" + "\n".join(why) + "\n"
+    )
 
     log("reel-out: Coriolis estimate ...")
     # The gravity form with β_e = 0 and φ = −90° puts m g along −x_R (against the flight) and
