@@ -145,11 +145,18 @@ def _arrays(kite, state, g, options):
     cl, slope = polar(alpha)
     cl_grid, slope_grid = jax.vmap(polar)(alpha[None, :] + _OFFSETS[:, None])
     n = g.shape[0]
+    # F_j(Γ + t e_j) for every j at once: Γ + t·1 with the freestream corrected by the
+    # other panels' share, U = U(Γ) + t (u_jj − Σ_i u_ji) + t Σ_i u_ji. U is linear in Γ,
+    # so one residual per t gives the whole slice (not one per panel and t).
+    unit = jax.vmap(lambda e: _induced(problem, e))(jnp.eye(n))  # (N_i, N_j, 3)
+    own_u = jnp.einsum("jjk->jk", unit)
+    all_u = jnp.sum(unit, axis=0)
 
-    def own(j, t):  # F_j with only Γ_j moved by t
-        return residual(static, g.at[j].add(t), problem)[j]
+    def shifted(t):
+        pr = dataclasses.replace(problem, v_cp=problem.v_cp + t * (own_u - all_u))
+        return residual(static, g + t, pr)
 
-    f_slice = jax.vmap(lambda t: jax.vmap(lambda j: own(j, t))(jnp.arange(n)))(scale * _SLICE)
+    f_slice = jax.vmap(shifted)(scale * _SLICE)
     return dict(
         f=f, scale=scale, diagonal=jnp.diag(jacobian(static, g, problem)), alpha=alpha, cl=cl,
         delta_cl=problem.delta_cl, slope=slope, cl_grid=cl_grid, slope_grid=slope_grid, f_slice=f_slice,
