@@ -9,10 +9,11 @@ against the section polar, the seed's eq. 1, as in the Delft VSM) is
 Its Jacobian has the closed form ``J = I − G·AIC`` with the 3-vector
 ``G_j = ∂(target_j)/∂U_j`` — O(N²) to build instead of N residual JVPs.
 
-Newton's step is damped by a backtracking line search on ‖F‖², evaluated for six step
-lengths at once (vectorised, no inner loop). When no step length decreases ‖F‖²
+Newton's step is damped by a backtracking line search on ‖F‖² (Armijo), which tries
+the step lengths 1, ½, ¼, 0.1, 0.03, 0.01 in turn. When none decreases ‖F‖²
 (post-stall, negative-slope polars) a relaxed fixed-point step ``Γ ← Γ − ω F(Γ)`` is
-taken instead. The iteration stops when the scaled residual
+taken instead. The start point, the steps, the trials and the fallback are one loop
+that evaluates the residual once per trip, so the program holds the residual once. The iteration stops when the scaled residual
 ``‖F‖∞ / (V_max c_max)`` is at most ``tol`` or after ``max_iter`` iterations; the
 status is returned, never a silent NaN.
 
@@ -256,7 +257,11 @@ def _jacobian_from_grad(grad, aic):
     return np.eye(n) - (grad[:, 0:1] * aic[0] + grad[:, 1:2] * aic[1] + grad[:, 2:3] * aic[2])
 
 
-_STEPS = np.array([1.0, 0.5, 0.25, 0.1, 0.03, 0.01])
+#: Step lengths of the backtracking line search; a trial index k ∈ 1…6 tries
+#: ``_STEPS[k]``, 0 is the start point and 7 the fixed-point fallback (both taken
+#: without a test).
+_STEPS = np.array([0.0, 1.0, 0.5, 0.25, 0.1, 0.03, 0.01, 0.0])
+_FALLBACK = _STEPS.size - 1
 
 
 def residual_scale(problem: GammaProblem):
@@ -266,6 +271,10 @@ def residual_scale(problem: GammaProblem):
 
 
 def _newton(static: GammaStatic, problem, gamma0):
+    # One loop evaluates the residual at one candidate per trip: the start point, a
+    # Newton step, its damped trials in turn, the fallback. The polar and the
+    # velocity's geometry then appear once in the program instead of three times (the
+    # start, the full step, the trials), which is most of what XLA compiles.
     opts = static.options
     scale = residual_scale(problem)
     aic = problem.aic
@@ -273,54 +282,45 @@ def _newton(static: GammaStatic, problem, gamma0):
     # One (3N, N) block for the products in the loop: three (N, N) operands would each
     # be copied to the product's layout every iteration.
     aic_cat = jnp.concatenate(aic, axis=0)
-    # The velocity is linear in Γ, U(Γ + t s) = U(Γ) + t AIC s: the line search and the
-    # fallback cost one product AIC [s, F] per iteration, not one per trial point.
-    target = jax.vmap(lambda U: _target(static, U, problem)[:2])
+    steps = jnp.asarray(_STEPS)
 
-    def cond(carry):
-        g, f, U, G, k, done = carry
-        return jnp.logical_and(k < opts.max_iter, jnp.logical_not(done))
+    def cond(c):
+        return jnp.logical_and(c[9] < opts.max_iter, jnp.logical_not(c[10]))
 
-    def damped(g, f, U, step, w, phi0):
-        # Five damped Newton steps, then the fallback Γ − ω F(Γ) as the sixth trial.
-        t = _STEPS[1:]
-        cand = g[None, :] + jnp.concatenate([t[:, None] * step[None, :], -opts.relax * f[None, :]])
-        Uc = U[None] + jnp.concatenate([t[:, None, None] * w[None, :, :, 0], -opts.relax * w[None, :, :, 1]])
-        tc, Gc = target(Uc)
-        fc = cand - tc
-        phi = jnp.sum(fc[:-1] * fc[:-1], axis=-1)
-        phi = jnp.where(jnp.isfinite(phi), phi, jnp.inf)
-        ok = phi <= (1.0 - 1e-4 * t) * phi0
-        pick = jnp.where(jnp.any(ok), jnp.argmax(ok), t.shape[0])
-        return cand[pick], fc[pick], Uc[pick], Gc[pick]
-
-    def body(carry):
-        g, f, U, G, k, _ = carry
+    def newton_step(G, f):
         step = linear_solve(opts, _jacobian_from_grad(G, aic), -f)
+        # The velocity is linear in Γ, U(Γ + t s) = U(Γ) + t AIC s: the trials and the
+        # fallback cost one product AIC [s, F] per step, not one per trial.
         w = jnp.transpose((aic_cat @ jnp.stack([step, f], axis=1)).reshape(3, n, 2), (1, 0, 2))  # (N, 3, 2)
-        # The full Newton step first; the damped trials only where it fails the Armijo
-        # test, which in attached flow is rare.
-        g1, U1 = g + step, U + w[:, :, 0]
-        t1, G1, _ = _target(static, U1, problem)
-        f1 = g1 - t1
-        phi0 = jnp.sum(f * f)
-        phi1 = jnp.sum(f1 * f1)
-        full = jnp.logical_and(jnp.isfinite(phi1), phi1 <= (1.0 - 1e-4) * phi0)
-        g_new, f_new, U_new, G_new = jax.lax.cond(
-            full, lambda: (g1, f1, U1, G1), lambda: damped(g, f, U, step, w, phi0)
-        )
-        res = jnp.max(jnp.abs(f_new)) / scale
-        done = jnp.logical_or(res <= opts.tol, jnp.logical_not(jnp.all(jnp.isfinite(f_new))))
-        return g_new, f_new, U_new, G_new, k + 1, done
+        return step, w
+
+    def body(c):
+        g, f, U, phi, step, w, gc, Uc, trial, k, _ = c
+        tc, Gc, _ = _target(static, Uc, problem)
+        fc = gc - tc
+        phic = jnp.sum(fc * fc)
+        armijo = jnp.isfinite(phic) & (phic <= (1.0 - 1e-4 * steps[trial]) * phi)
+        accept = (trial == 0) | (trial == _FALLBACK) | armijo
+        k = k + ((trial > 0) & accept).astype(k.dtype)
+        g, f, U, phi = (jnp.where(accept, a, b) for a, b in ((gc, g), (fc, f), (Uc, U), (phic, phi)))
+        res = jnp.max(jnp.abs(f)) / scale
+        done = accept & ((res <= opts.tol) | jnp.logical_not(jnp.all(jnp.isfinite(f))))
+        new = accept & jnp.logical_not(done) & (k < opts.max_iter)
+        step, w = jax.lax.cond(new, lambda: newton_step(Gc, fc), lambda: (step, w))
+        trial = jnp.where(accept, 1, trial + 1)
+        t = steps[trial]
+        relax = jnp.where(trial == _FALLBACK, opts.relax, 0.0)
+        gc = g + t * step - relax * f
+        Uc = U + t * w[:, :, 0] - relax * w[:, :, 1]
+        return g, f, U, phi, step, w, gc, Uc, trial, k, done
 
     if gamma0 is None:  # a cold start, Γ = 0: U = V (XLA would compute AIC·0)
         gamma0, U0 = jnp.zeros(n), problem.v_cp
     else:
         U0 = problem.v_cp + (aic_cat @ gamma0).reshape(3, n).T
-    t0, G0, _ = _target(static, U0, problem)
-    f0 = gamma0 - t0
-    done0 = jnp.max(jnp.abs(f0)) / scale <= opts.tol
-    g, f, _, _, k, _ = jax.lax.while_loop(cond, body, (gamma0, f0, U0, G0, jnp.asarray(0), done0))
+    zero = jnp.zeros(n)
+    c0 = (gamma0, zero, U0, jnp.inf, zero, jnp.zeros((n, 3, 2)), gamma0, U0, 0, jnp.asarray(0), False)
+    g, f, *_, k, _ = jax.lax.while_loop(cond, body, tuple(jnp.asarray(x) for x in c0))
     res = jnp.max(jnp.abs(f)) / scale
     conv = jnp.logical_and(res <= opts.tol, jnp.all(jnp.isfinite(g)))
     # Floats only, so that the custom_jvp can give them plain zero tangents.
