@@ -135,6 +135,23 @@ def test_afile_camber_from_coordinates_and_missing_file(tmp_path):
     assert any("line 31: airfoil file 'missing.dat' not read" in m and "flat plate" in m for m in msgs), msgs
 
 
+def test_afile_camber_is_measured_from_the_files_x_axis_as_avl():
+    # A NACA 0002 rotated nose up by 1° about its TE in the file: AVL takes the camber slope
+    # from the file's x axis (GETCAM), so the section is the symmetric one at +1° incidence:
+    # thin-airfoil α_L0 = −tan 1°, c_m,c/4 = 0 (less the mean of the rotated thickness near
+    # the nose, O(t²): 0.014 % of α_L0 here); from the LE-TE line it would be a flat plate.
+    x = 0.5 * (1 - np.cos(np.linspace(0, np.pi, 121)))
+    yt = 0.1 * (0.2969 * np.sqrt(x) - 0.126 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1036 * x**4)
+    xy = np.r_[np.c_[x, yt][::-1], np.c_[x, -yt][1:]]
+    th = math.radians(1.0)
+    rot = np.c_[1 + (xy[:, 0] - 1) * math.cos(th) + xy[:, 1] * math.sin(th),
+                -(xy[:, 0] - 1) * math.sin(th) + xy[:, 1] * math.cos(th)]  # fmt: skip
+    camber = avl_file.camber_from_coordinates(rot)
+    a_l0, cm = avl_import.thin_airfoil_coefficients(camber)
+    assert a_l0 == pytest.approx(-math.tan(th), rel=5e-4)
+    assert cm == pytest.approx(0.0, abs=5e-5)
+
+
 SINE = """\
 SURFACE
 Wing

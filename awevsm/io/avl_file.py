@@ -348,7 +348,8 @@ def naca4_camber(m: float, p: float, n: int = 401):
 
 def camber_from_coordinates(xy: np.ndarray):
     """Camber line of an airfoil given as x y points (Selig order: TE → upper → LE →
-    lower → TE, or Lednicer's two halves); None if it is flat."""
+    lower → TE, or Lednicer's two halves), x scaled by the chord from the leftmost point,
+    z measured from the x axis through that point (as AVL); None if it is flat."""
     if xy.ndim != 2 or xy.shape[0] < 5:
         raise ValueError("fewer than 5 coordinate points")
     x = xy[:, 0]
@@ -363,8 +364,10 @@ def camber_from_coordinates(xy: np.ndarray):
         h = h[np.argsort(h[:, 0], kind="stable")]
         return np.interp(xs, (h[:, 0] - x0) / c, h[:, 1] / c)
 
+    # From the file's x axis, not the LE-TE line: AVL's GETCAM keeps that axis and takes
+    # dz/dx from it, so a file whose nose is off the TE's height keeps AVL's incidence.
     camber = 0.5 * (along(up) + along(lo))
-    camber -= camber[0] + (camber[-1] - camber[0]) * xs  # chord line from LE to TE
+    camber -= camber[0]
     if np.max(np.abs(camber)) < 1e-6:
         return None
     return xs, camber
