@@ -135,6 +135,23 @@ def test_afile_camber_from_coordinates_and_missing_file(tmp_path):
     assert any("line 31: airfoil file 'missing.dat' not read" in m and "flat plate" in m for m in msgs), msgs
 
 
+def test_afile_camber_is_measured_from_the_files_x_axis_as_avl():
+    # A NACA 0002 rotated nose up by 1° about its TE in the file: AVL takes the camber slope
+    # from the file's x axis (GETCAM), so the section is the symmetric one at +1° incidence:
+    # thin-airfoil α_L0 = −tan 1°, c_m,c/4 = 0 (less the mean of the rotated thickness near
+    # the nose, O(t²): 0.014 % of α_L0 here); from the LE-TE line it would be a flat plate.
+    x = 0.5 * (1 - np.cos(np.linspace(0, np.pi, 121)))
+    yt = 0.1 * (0.2969 * np.sqrt(x) - 0.126 * x - 0.3516 * x**2 + 0.2843 * x**3 - 0.1036 * x**4)
+    xy = np.r_[np.c_[x, yt][::-1], np.c_[x, -yt][1:]]
+    th = math.radians(1.0)
+    rot = np.c_[1 + (xy[:, 0] - 1) * math.cos(th) + xy[:, 1] * math.sin(th),
+                -(xy[:, 0] - 1) * math.sin(th) + xy[:, 1] * math.cos(th)]  # fmt: skip
+    camber = avl_file.camber_from_coordinates(rot)
+    a_l0, cm = avl_import.thin_airfoil_coefficients(camber)
+    assert a_l0 == pytest.approx(-math.tan(th), rel=5e-4)
+    assert cm == pytest.approx(0.0, abs=5e-5)
+
+
 SINE = """\
 SURFACE
 Wing
@@ -419,6 +436,16 @@ _B737 = (
     "fuselage as flat plates of aspect ratio 0.1 (one NOWAKE) in one component with the wing: "
     "CL -18 %, Cma +36 %, Cmq +80 %, Cnr +142 % against AVL"
 )
+_VANILLA = (
+    "CLa +2.5 %, Cma +84 %: the stab lies in the wing's wake plane (z = 0) on the file's 12/6 strips "
+    "per half, where AVL's Cma swings with the spacing (-0.58; +0.03 with the wing's strips doubled; "
+    "-0.91 with both 4x; -0.99 with both 8x); with both 8x awevsm is within +0.3 % (CLa), -1.1 % (Cma)"
+)
+_VTAIL_CAMBER = (
+    "CL -3.0 %, CDi_ff -5.3 %: the camber's lift of an AR 6.9 wing (NACA 2412), which a lifting "
+    "line gives as 2-D thin-airfoil theory; AVL's zero-lift angle of a rectangular NACA 2412 wing "
+    "is 2.21, 2.15, 2.10, 2.08 deg at AR 4, 7, 20, 80 against the 2-D 2.077 deg"
+)
 KNOWN_GAPS: dict[tuple[str, str], str] = {
     ("rectangle", "Cmq"): _CMQ,
     ("aircraft", "CDi_ff"): (
@@ -427,6 +454,14 @@ KNOWN_GAPS: dict[tuple[str, str], str] = {
         "is +9.2 % with the stab 0.1 m higher, where awevsm is within 1.0 %"
     ),
     **{("b737", q): _B737 for q in ("CL", "CLa", "Cma", "Cmq", "CYb", "Clb", "Cnr")},
+    **{("vanilla", q): _VANILLA for q in ("CLa", "Cma")},
+    ("vtail", "CL"): _VTAIL_CAMBER,
+    ("vtail", "CDi_ff"): _VTAIL_CAMBER,
+    ("vtail", "Cma"): (
+        "Cma -11.0 %: the V-tail's root lies in the wing's wake plane (z = 0) and the file has 5 "
+        "strips per half: with 4x the strips AVL's Cma moves by 21 % (-1.743 to -1.374), awevsm's "
+        "by 5 % (-1.551 to -1.480), +7.7 % apart"
+    ),
 }
 
 
