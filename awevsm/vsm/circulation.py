@@ -270,6 +270,15 @@ def residual_scale(problem: GammaProblem):
     return vmax * jnp.max(problem.chord)
 
 
+def _unless_none(pred, fun, default):
+    """``fun()`` where ``pred``, else ``default``: a loop of zero or one trip rather than
+    a ``cond``. Under ``vmap`` a ``cond`` on a batched predicate computes both branches;
+    the loop runs no trip when no element of the batch needs it (a batch that converged
+    in this trip pays for no Newton step it will not take)."""
+    _, out = jax.lax.while_loop(lambda c: c[0], lambda c: (jnp.zeros_like(c[0]), fun()), (pred, default))
+    return out
+
+
 def _newton(static: GammaStatic, problem, gamma0):
     # One loop evaluates the residual at one candidate per trip: the start point, a
     # Newton step, its damped trials in turn, the fallback. The polar and the
@@ -306,7 +315,7 @@ def _newton(static: GammaStatic, problem, gamma0):
         res = jnp.max(jnp.abs(f)) / scale
         done = accept & ((res <= opts.tol) | jnp.logical_not(jnp.all(jnp.isfinite(f))))
         new = accept & jnp.logical_not(done) & (k < opts.max_iter)
-        step, w = jax.lax.cond(new, lambda: newton_step(Gc, fc), lambda: (step, w))
+        step, w = _unless_none(new, lambda: newton_step(Gc, fc), (step, w))
         trial = jnp.where(accept, 1, trial + 1)
         t = steps[trial]
         relax = jnp.where(trial == _FALLBACK, opts.relax, 0.0)
