@@ -227,9 +227,11 @@ def test_autodiff_through_trim_equals_sensitivities(kite, cond, sens):
     p0 = jnp.array([float(cond.wind), float(kite.params["mass"]["mass"])])
     ref = np.stack([np.asarray(sens["wind"]), np.asarray(sens["mass"])], 1)
     col = np.abs(ref).max(axis=0)
-    J = np.asarray(jax.jacfwd(x_of)(p0))
+    # Jitted: one program each, instead of the rule's programs plus a few hundred eager
+    # operations (kite.replace, the conditions) dispatched one by one on tracers.
+    J = np.asarray(jax.jit(jax.jacfwd(x_of))(p0))
     assert np.abs(J - ref).max(axis=0) / col == pytest.approx([0, 0], abs=1e-10), (J, ref)
-    g = np.asarray(jax.grad(lambda p: x_of(p)[0])(p0))  # dU0/d(wind, mass), reverse mode
+    g = np.asarray(jax.jit(jax.grad(lambda p: x_of(p)[0]))(p0))  # dU0/d(wind, mass), reverse mode
     assert np.abs(g - ref[0]) / col == pytest.approx([0, 0], abs=1e-10), (g, ref[0])
 
 

@@ -63,6 +63,17 @@ def _both(transform, options, fixed_path):
     )
 
 
+def _all(transforms, options, fixed_path):
+    """``[t(f)(AB0, S0) for t in transforms]`` as pairs (rule, plain product), one
+    program per side: the transforms share the matrices' primal computation, which XLA
+    compiles once instead of once per transform."""
+    sides = []
+    for rule in (True, False):
+        f = lambda ab, sc, r=rule: _induced(ab, sc, options, fixed_path, r)  # noqa: E731
+        sides.append(jax.jit(lambda ab, sc, f=f: [t(f)(ab, sc) for t in transforms])(AB0, S0))
+    return list(zip(*sides, strict=True))
+
+
 def _wrt_ab(transform, f):
     """``transform`` with respect to (α, β) only: the geometry's tangents are symbolic
     zeros, the case the rule's wake term serves."""
@@ -86,15 +97,16 @@ def test_rule_equals_plain_ad_first_order():
 @pytest.mark.slow
 @pytest.mark.parametrize("options, fixed_path", CASES)
 def test_rule_equals_plain_ad_to_second_order(options, fixed_path):
-    for transform in (jax.jacfwd, jax.jacrev):
-        assert _rel(*_both(lambda f, t=transform: _wrt_ab(t, f), options, fixed_path)) < 1e-12
+    first = [lambda f, t=t: _wrt_ab(t, f) for t in (jax.jacfwd, jax.jacrev)]
     # Second order: ∂²/∂(α, β)², and the geometry gradient (reverse) of the (α, β)
     # derivatives, the design gradient of a stability derivative. The rule's output is
     # differentiated again, and in reverse mode its tangent is transposed.
     hess = lambda f: _wrt_ab(jax.jacfwd, _wrt_ab(jax.jacfwd, f))  # noqa: E731
-    assert _rel(*_both(hess, options, fixed_path)) < 1e-11
     design = lambda f: _wrt_scale(jax.jacrev, _wrt_ab(jax.jacfwd, f))  # noqa: E731
-    assert _rel(*_both(design, options, fixed_path)) < 1e-11
+    fwd, rev, h, d = _all([*first, hess, design], options, fixed_path)
+    assert _rel(*fwd) < 1e-12 and _rel(*rev) < 1e-12
+    assert _rel(*h) < 1e-11
+    assert _rel(*d) < 1e-11
 
 
 def test_normal_frame_is_orthonormal_on_both_sides_of_the_axis_switch():
@@ -118,8 +130,15 @@ def test_second_derivatives_through_the_solve_match_finite_differences():
         return jnp.stack([r.CL, r.CD, r.Cl, r.Cn])
 
     span = jnp.asarray(8.0)
-    jac = jax.jit(jax.jacfwd(coefs))  # (4, 2)
-    hess = jax.jit(jax.jacfwd(jax.jacfwd(coefs)))(AB0, span)  # (4, 2, 2)
+    # One program for the Hessian (4, 2, 2) and, as its aux, the Jacobian (4, 2) the
+    # differences are taken of: a separate first-order program would compile the solve's
+    # tangent a second time.
+    both = jax.jit(jax.jacfwd(lambda ab, sp: (jax.jacfwd(coefs)(ab, sp),) * 2, has_aux=True))
+    hess = both(AB0, span)[0]
+
+    def jac(ab, sp):
+        return both(ab, sp)[1]
+
     for i in range(2):
         e = jnp.zeros(2).at[i].set(1e-5)
         fd = (np.asarray(jac(AB0 + e, span)) - np.asarray(jac(AB0 - e, span))) / 2e-5
