@@ -53,10 +53,14 @@ def _coefs(kite, u, options=awevsm.SolverOptions()):
 def derivatives(kite):
     u0 = jnp.array([0.0, 0.0, 0.0, 0.03])  # flap at 1.7°, between δ-polar rows
     J = np.asarray(jax.jacfwd(lambda u: _coefs(kite, u))(u0))
-    f = jax.jit(lambda u: _coefs(kite, u))
-    h = 1e-5
+    # Concrete solves: the library's compiled solve of this kite, no program of the test's.
+    h, e, un = 1e-5, np.eye(4), np.asarray(u0)
     fd = np.stack(
-        [(np.asarray(f(u0.at[i].add(h))) - np.asarray(f(u0.at[i].add(-h)))) / (2 * h) for i in range(4)], 1
+        [
+            (np.asarray(_coefs(kite, un + h * e[i])) - np.asarray(_coefs(kite, un - h * e[i]))) / (2 * h)
+            for i in range(4)
+        ],
+        1,
     )
     return {c: dict(zip(kite.controls, J[i], strict=True)) for i, c in enumerate(COEFS)}, J, fd
 

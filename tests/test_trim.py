@@ -18,9 +18,9 @@ import pytest
 import awevsm
 import awevsm.flight as T
 from awevsm.cli import trim as trim_cli
+from awevsm.flight.evaluation import host_evaluation
 from awevsm.flight.parameters import apply_parameter
 from awevsm.flight.problem import effective_problem, iteration_status
-from awevsm.flight.sensitivity import implicit_sensitivities
 from awevsm.status import Status
 
 TOL = 1e-9
@@ -167,12 +167,15 @@ def test_residual_jacobian_matches_finite_differences(kite, cond, base, sens):
     J = np.asarray(sens["jacobian"])
     x = np.asarray(base.x)
     scale = np.array([x[0], x[1], x[2], 0.1, 0.1, 0.1])
-    # The residual from the program that made the Jacobian (no extra compilation).
+    # The residual from the program that made the Jacobian (host_evaluation with the
+    # geometry's tail_area: the one program that differentiates the VSM), so nothing new
+    # is compiled.
     c, o = effective_problem(cond, OPTS)
     p0 = {n: T.parameter_value(kite, cond, n) for n in ("wind", "pitch", "mass", "attachment", "tail_area")}
+    evaluate = host_evaluation(kite, c, o, p0, "ht")
 
     def res(x):
-        return np.asarray(implicit_sensitivities(kite, c, o, jnp.asarray(x), p0, "ht")[3])
+        return np.asarray(evaluate(np.asarray(x, dtype=float))[3]["r"])
 
     np.testing.assert_allclose(res(x), np.asarray(base.residual_vector), rtol=0, atol=1e-14)
     fd = np.zeros((6, 6))
