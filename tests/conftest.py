@@ -74,3 +74,16 @@ def _no_executable_store_after_the_test():
         from awevsm import _compile
 
         _compile.set_executable_store(None)
+
+
+def host_panels(kite):
+    """The panels of ``kite`` built in NumPy (``build_panels(…, xp=np)``), as a concrete
+    kite's solve builds them (awevsm.vsm.geometry_cache): for tests that read the
+    geometry, without the jnp build's dozens of small eager programs per panel count.
+    tests/test_result.py checks the NumPy build against the traced one."""
+    import dataclasses
+
+    import jax
+
+    params = jax.tree_util.tree_map(np.asarray, kite.params)
+    return awevsm.build_panels(dataclasses.replace(kite, params=params), xp=np)

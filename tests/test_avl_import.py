@@ -18,6 +18,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import host_panels
 
 import awevsm
 from awevsm.cli import app as cli
@@ -173,7 +174,7 @@ def test_sine_spacing_puts_the_strip_edges_where_avl_does(tmp_path):
         ("Fin", 5, "sine_end"),
         ("Stab", 8, "sine_end"),
     ]
-    pan = awevsm.build_panels(kite)
+    pan = host_panels(kite)
     sl = awevsm.vsm.geometry.surface_slices(kite.spec)
 
     def stations(name, axis):
@@ -191,7 +192,7 @@ def test_sine_spacing_puts_the_strip_edges_where_avl_does(tmp_path):
     # export-avl writes the strip edges as sections; they read back as the same spacing.
     back, _ = load(avl_export.write_avl(kite, tmp_path / "back.avl"))
     assert [s.spacing for s in back.spec.surfaces] == ["sine", "sine_end", "cosine"]
-    np.testing.assert_allclose(np.asarray(awevsm.build_panels(back).A), np.asarray(pan.A), atol=1e-9)
+    np.testing.assert_allclose(np.asarray(host_panels(back).A), np.asarray(pan.A), atol=1e-9)
 
 
 @pytest.mark.slow  # one solve compiled (~10 s on a loaded machine)
@@ -307,7 +308,7 @@ def test_cli_import_avl_writes_an_editable_kite_that_loads_the_same(tmp_path, ca
     assert data["surfaces"][0]["sections"][0]["airfoil"] == "k_polars/naca2412_thin.csv"
     assert (tmp_path / "k_polars" / "naca2412_thin.csv").is_file()
     a, b = awevsm.load_kite(out), load(src)[0]
-    pa, pb = awevsm.build_panels(a), awevsm.build_panels(b)
+    pa, pb = host_panels(a), host_panels(b)
     for f in ("A", "B", "chord", "width"):
         np.testing.assert_allclose(np.asarray(getattr(pa, f)), np.asarray(getattr(pb, f)), rtol=0, atol=1e-14)
     # No overwrite without --force (exit 2, the file kept); --force rewrites it.
@@ -377,7 +378,7 @@ def test_round_trip_export_import_same_lattice_and_controls(tmp_path):
     assert [(s.name, s.panels, s.spacing, s.mirror, s.vertical) for s in back.spec.surfaces] == [
         (s.name, s.panels, s.spacing, s.mirror, s.vertical) for s in kite.spec.surfaces
     ]
-    pa, pb = awevsm.build_panels(kite), awevsm.build_panels(back)
+    pa, pb = host_panels(kite), host_panels(back)
     for f in PANEL_FIELDS:  # export-avl writes 10 significant digits
         np.testing.assert_allclose(
             np.asarray(getattr(pb, f)), np.asarray(getattr(pa, f)), rtol=1e-9, atol=1e-9

@@ -8,6 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import host_panels
 
 import awevsm
 from awevsm.io.polar_files import read_polar_csv
@@ -77,7 +78,7 @@ def test_control_matrix_masks_and_gains(kite):
     np.testing.assert_array_equal(B[ht, 0], 1.0)
     assert np.all(B[wing, 0] == 0) and np.all(B[fin, 0] == 0)
     # aileron: η ∈ [0.6, 1], +1 on the right (y > 0), −1 on the left, partial panels cut
-    y = np.asarray(awevsm.build_panels(kite).ac[wing, 1])
+    y = np.asarray(host_panels(kite).ac[wing, 1])
     a = B[wing, 1]
     assert np.all(a[y > 0] >= 0) and np.all(a[y < 0] <= 0)
     np.testing.assert_allclose(a, -a[::-1], atol=1e-15)
@@ -91,7 +92,7 @@ def test_control_matrix_masks_and_gains(kite):
     np.testing.assert_allclose(f, f[::-1], atol=1e-15)
     assert np.all(f[np.abs(y) < 0.4 * 4] == 1) and np.all(f[np.abs(y) > 0.6 * 4] == 0)
     # covered fraction × panel width = the control's share of the span
-    w = np.asarray(awevsm.build_panels(kite).width[wing])
+    w = np.asarray(host_panels(kite).width[wing])
     assert np.sum(np.abs(a) * w) == pytest.approx(2 * 0.4 * 4.0, rel=1e-12)
     assert np.sum(f * w) == pytest.approx(2 * 0.5 * 4.0, rel=1e-12)
 

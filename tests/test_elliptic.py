@@ -3,7 +3,7 @@
 
 import numpy as np
 import pytest
-from conftest import thesis_states
+from conftest import host_panels, thesis_states
 
 import awevsm
 
@@ -32,7 +32,7 @@ def errors(kite, options):
 
 def test_builtin_is_ar16(elliptic16):
     ref = awevsm.reference_values(elliptic16)
-    panels = awevsm.build_panels(elliptic16)
+    panels = host_panels(elliptic16)
     area = float(np.sum(panels.chord * panels.width))
     assert float(ref["span"]) ** 2 / float(ref["area"]) == pytest.approx(16.0)
     assert area == pytest.approx(16.0, rel=2e-3)  # midpoint-rule area of the ellipse

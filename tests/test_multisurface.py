@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from conftest import host_panels
 
 import awevsm
 
@@ -115,7 +116,7 @@ def test_kite_with_panels_int_sequence_and_mapping():
     ]
     assert mapped.params is KITE.params and mapped.reference is KITE.reference  # only the structure changes
     assert (
-        mapped.spec.n_panels == sum(counts(mapped)) and awevsm.build_panels(mapped).n == mapped.spec.n_panels
+        mapped.spec.n_panels == sum(counts(mapped)) and host_panels(mapped).n == mapped.spec.n_panels
     )
     for bad in ({"nope": 4}, [4, 4], 0, {"ht": 2.5}):
         with pytest.raises(awevsm.InputError):
