@@ -55,10 +55,10 @@ def test_jacfwd_matches_central_differences(rates):
 
 
 def test_grad_matches_jacfwd_and_fd():
+    J = jax.jacfwd(lambda x: coeffs(x, (0.02, 0.03, -0.02)))(X0)
     for row, name in ((0, "CL"), (1, "CD"), (2, "Cl")):
         g = jax.grad(lambda x: coeffs(x, (0.02, 0.03, -0.02))[row])(X0)  # noqa: B023
-        Jf = jax.jacfwd(lambda x: coeffs(x, (0.02, 0.03, -0.02)))(X0)[row]
-        np.testing.assert_allclose(np.asarray(g), np.asarray(Jf), rtol=1e-9, atol=1e-13, err_msg=name)
+        np.testing.assert_allclose(np.asarray(g), np.asarray(J[row]), rtol=1e-9, atol=1e-13, err_msg=name)
     fd = central_fd(lambda x: coeffs(x, (0.02, 0.03, -0.02))[0], X0)
     np.testing.assert_allclose(
         np.asarray(jax.grad(lambda x: coeffs(x, (0.02, 0.03, -0.02))[0])(X0)), fd, rtol=1e-6
