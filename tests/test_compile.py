@@ -111,9 +111,11 @@ def test_eager_grad_uses_the_state_jacobian_and_equals_traced_ad():
     np.testing.assert_allclose(
         jax.jacfwd(coeffs)(x0), jax.jit(jax.jacfwd(coeffs))(x0), rtol=1e-10, atol=1e-13
     )
-    # A moving kite (a design gradient) takes the plain rule.
+    # A moving kite (a design gradient) takes the plain rule. Forward mode: one program,
+    # where reverse mode compiles a linearisation and its transpose; eager reverse mode
+    # through a moving kite is checked against finite differences in tests/test_autodiff.py.
     span = lambda s: awevsm.solve(KITE.replace(**{"wing.span": s}), STATE).CL  # noqa: E731
-    d = float(jax.grad(span)(10.0))
+    d = float(jax.jacfwd(span)(10.0))
     np.testing.assert_allclose(d, (float(span(10.0 + 1e-5)) - float(span(10.0 - 1e-5))) / 2e-5, rtol=1e-6)
     # The stability derivatives come from the same program.
     sd = awevsm.stability_derivatives(KITE, STATE, opts)
@@ -138,7 +140,9 @@ def test_stability_derivatives_at_nonzero_rates_hold_stability_axis_rates_fixed(
         res = awevsm.solve(KITE, dataclasses.replace(STATE, alpha=a, beta=b, rates=body))
         return jnp.stack([res.CL, res.CD, res.CY, res.Cl_s, res.Cm, res.Cn_s])
 
-    direct = jax.jit(jax.jacfwd(stab))(jnp.array([a0, float(STATE.beta), ps, q, rs]))
+    # Eager: through the kite's compiled state Jacobian (equal to the traced JVP, test
+    # above); the traced path below is the plain JVP through the solve.
+    direct = jax.jacfwd(stab)(jnp.array([a0, float(STATE.beta), ps, q, rs]))
     np.testing.assert_allclose(d.stability, direct, rtol=1e-10, atol=1e-12)
     traced = jax.jit(lambda s: awevsm.stability_derivatives(KITE, s).stability)(STATE)
     np.testing.assert_allclose(traced, d.stability, rtol=1e-10, atol=1e-12)
