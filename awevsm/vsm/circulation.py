@@ -270,13 +270,20 @@ def residual_scale(problem: GammaProblem):
     return vmax * jnp.max(problem.chord)
 
 
-def _unless_none(pred, fun, default):
-    """``fun()`` where ``pred``, else ``default``: a loop of zero or one trip rather than
-    a ``cond``. Under ``vmap`` a ``cond`` on a batched predicate computes both branches;
-    the loop runs no trip when no element of the batch needs it (a batch that converged
-    in this trip pays for no Newton step it will not take)."""
-    _, out = jax.lax.while_loop(lambda c: c[0], lambda c: (jnp.zeros_like(c[0]), fun()), (pred, default))
-    return out
+def _unless_none(pred, fun, args, default):
+    """``fun(*args)`` where ``pred``, else ``default``: a loop of zero or one trip rather
+    than a ``cond``. Under ``vmap`` a ``cond`` on a batched predicate computes both
+    branches; the loop runs no trip when no element of the batch needs it (a batch that
+    converged in this trip pays for no Newton step it will not take). The loop carries
+    the arguments and returns them as ``x + 0·x``, which XLA cannot fold for floats: with
+    operands that do not change in the loop, XLA would hoist ``fun`` out of it and run it
+    every time (an optimisation barrier does not stop that)."""
+
+    def body(c):
+        _, a, _ = c
+        return jnp.zeros_like(c[0]), jax.tree.map(lambda x: x + 0.0 * x, a), fun(*a)
+
+    return jax.lax.while_loop(lambda c: c[0], body, (pred, args, default))[2]
 
 
 def _newton(static: GammaStatic, problem, gamma0):
@@ -304,7 +311,7 @@ def _newton(static: GammaStatic, problem, gamma0):
         return step, w
 
     def body(c):
-        g, f, U, phi, step, w, gc, Uc, trial, k, _ = c
+        g, f, U, phi, step, w, gc, Uc, trial, k, stopped = c
         tc, Gc, _ = _target(static, Uc, problem)
         fc = gc - tc
         phic = jnp.sum(fc * fc)
@@ -314,8 +321,10 @@ def _newton(static: GammaStatic, problem, gamma0):
         g, f, U, phi = (jnp.where(accept, a, b) for a, b in ((gc, g), (fc, f), (Uc, U), (phic, phi)))
         res = jnp.max(jnp.abs(f)) / scale
         done = accept & ((res <= opts.tol) | jnp.logical_not(jnp.all(jnp.isfinite(f))))
-        new = accept & jnp.logical_not(done) & (k < opts.max_iter)
-        step, w = _unless_none(new, lambda: newton_step(Gc, fc), (step, w))
+        # `stopped`: under vmap the loop runs its body for every point while any is
+        # active; a point that has stopped must not ask for a step.
+        new = accept & jnp.logical_not(done | stopped) & (k < opts.max_iter)
+        step, w = _unless_none(new, newton_step, (Gc, fc), (step, w))
         trial = jnp.where(accept, 1, trial + 1)
         t = steps[trial]
         relax = jnp.where(trial == _FALLBACK, opts.relax, 0.0)
