@@ -18,7 +18,9 @@ Timed per version, each call at a fresh α, medians after warm-up:
 * ``solve, wake x``: the same with ``SolverOptions(wake="body")``, AVL's wake model;
 * ``jacfwd``: ``jax.jit(jax.jacfwd(...))`` of the six coefficients in (α, β, p̂, q̂, r̂);
 * ``frozen``: ``awevsm.solve_frozen`` on a frozen system (wake along x), with a State
-  built from NumPy values and CL, CD, CDi_ff read as floats (``bench_peers.py``'s call).
+  built from NumPy values and CL, CD, CDi_ff read as floats (``bench_peers.py``'s call);
+* ``vmap 64 α`` (and ``, wake x``): ``jax.jit(jax.vmap(...))`` of the solve's CL over 64
+  angles (α ± 5°), the Γ Newton batched: the time of one call of 64 points.
 
 Case: ``bench_solve.py``'s rectangular wing (span 20 m, chord 1 m, thin airfoil,
 V = 20 m/s, α ≈ 5°). It also reports the largest |ΔCL| between the versions.
@@ -57,6 +59,8 @@ import awevsm
 
 ROOT = Path(__file__).resolve().parents[1]
 ALPHA, V, RHO = np.deg2rad(5.0), 20.0, 1.225
+#: The α offsets of the batched rows: Newton per point under ``jax.vmap``, one program.
+BATCH_SPREAD = np.deg2rad(np.linspace(-5.0, 5.0, 64))
 
 
 def load_ref(ref: str, into: Path):
@@ -112,8 +116,17 @@ def calls(mod, n: int):
         r = mod.solve_frozen(system, kite, state(ALPHA + d), body)
         return tuple(float(np.asarray(x)) for x in (r.CL, r.CD, r.CDi_ff))
 
+    def batched(options):
+        def one(a):
+            s = mod.State(alpha=a, beta=0.0, airspeed=V, rho=RHO, rates=jnp.zeros(3), controls=jnp.zeros(0))
+            return mod.solve(kite, s, options).CL
+
+        f = jax.jit(jax.vmap(one))
+        return lambda d: jax.block_until_ready(f(jnp.asarray(ALPHA + d + BATCH_SPREAD)))
+
     return {"solve": solve, "solve, State.create": solve_created, "solve, wake x": solve_x, "jacfwd": jacfwd,
-            "frozen": frozen}  # fmt: skip
+            "frozen": frozen, f"vmap {BATCH_SPREAD.size} α": batched(mod.SolverOptions()),
+            f"vmap {BATCH_SPREAD.size} α, wake x": batched(body)}  # fmt: skip
 
 
 def main(argv=None) -> int:
