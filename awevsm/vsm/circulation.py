@@ -275,13 +275,14 @@ def _unless_none(pred, fun, args, default):
     than a ``cond``. Under ``vmap`` a ``cond`` on a batched predicate computes both
     branches; the loop runs no trip when no element of the batch needs it (a batch that
     converged in this trip pays for no Newton step it will not take). The loop carries
-    the arguments and returns them as ``x + 0·x``, which XLA cannot fold for floats: with
-    operands that do not change in the loop, XLA would hoist ``fun`` out of it and run it
-    every time (an optimisation barrier does not stop that)."""
+    the arguments and returns the first as ``x + 0·x``, which XLA cannot fold for floats:
+    with operands that do not change in the loop, XLA would hoist ``fun`` out of it and
+    run it every time (an optimisation barrier does not stop that). What ``fun`` computes
+    from the first argument, and everything after it, stays in the loop."""
 
     def body(c):
         _, a, _ = c
-        return jnp.zeros_like(c[0]), jax.tree.map(lambda x: x + 0.0 * x, a), fun(*a)
+        return jnp.zeros_like(c[0]), (a[0] + 0.0 * a[0], *a[1:]), fun(*a)
 
     return jax.lax.while_loop(lambda c: c[0], body, (pred, args, default))[2]
 
