@@ -13,9 +13,9 @@ Newton's step is damped by a backtracking line search on ‖F‖² (Armijo), whi
 the step lengths 1, ½, ¼, 0.1, 0.03, 0.01 in turn. When none decreases ‖F‖²
 (post-stall, negative-slope polars) a relaxed fixed-point step ``Γ ← Γ − ω F(Γ)`` is
 taken instead. The start point, the steps, the trials and the fallback are one loop
-that evaluates the residual once per trip, so the program holds the residual once. The iteration stops when the scaled residual
-``‖F‖∞ / (V_max c_max)`` is at most ``tol`` or after ``max_iter`` iterations; the
-status is returned, never a silent NaN.
+that evaluates the residual once per trip, so the program holds the residual once.
+The iteration stops when the scaled residual ``‖F‖∞ / (V_max c_max)`` is at most
+``tol`` or after ``max_iter`` iterations; the status is returned, never a silent NaN.
 
 The root is differentiated implicitly with a ``custom_jvp``:
 ``dΓ = −J⁻¹ ∂F/∂θ·dθ`` with one LU factorisation of the closed-form J. The rule is
@@ -291,7 +291,7 @@ def _newton(static: GammaStatic, problem, gamma0):
     # One loop evaluates the residual at one candidate per trip: the start point, a
     # Newton step, its damped trials in turn, the fallback. The polar and the
     # velocity's geometry then appear once in the program instead of three times (the
-    # start, the full step, the trials), which is most of what XLA compiles.
+    # start, the full step, the trials): those copies were most of the loop's code.
     opts = static.options
     scale = residual_scale(problem)
     aic = problem.aic
