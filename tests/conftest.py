@@ -77,10 +77,9 @@ def _no_executable_store_after_the_test():
 
 
 def host_panels(kite):
-    """The panels of ``kite`` built in NumPy (``build_panels(…, xp=np)``), as a concrete
-    kite's solve builds them (awevsm.vsm.geometry_cache): for tests that read the
-    geometry, without the jnp build's dozens of small eager programs per panel count.
-    tests/test_result.py checks the NumPy build against the traced one."""
+    """The panels of ``kite`` as NumPy arrays (``build_panels(…, xp=np)``), as a
+    concrete kite's solve builds them (awevsm.vsm.geometry_cache), for tests that read
+    the geometry. tests/test_result.py checks the NumPy build against the traced one."""
     import dataclasses
 
     import jax

@@ -1,9 +1,10 @@
 """Thesis validation case: elliptic wing, AR 16, against the analytic lifting line."""
 
 
+import jax
 import numpy as np
 import pytest
-from conftest import host_panels, thesis_states
+from conftest import host_panels, thesis_states, wing
 
 import awevsm
 
@@ -37,6 +38,25 @@ def test_builtin_is_ar16(elliptic16):
     assert float(ref["span"]) ** 2 / float(ref["area"]) == pytest.approx(16.0)
     assert area == pytest.approx(16.0, rel=2e-3)  # midpoint-rule area of the ellipse
     assert panels.n == 31
+
+
+def test_default_reference_values_on_the_host_equal_the_traced_ones():
+    """A concrete first surface's defaults come from NumPy on the host, a traced one's
+    from the traced panels: the same numbers, and the traced ones differentiate (a
+    tapered, swept wing of projected span b and dihedral Γ, its panels' widths along the
+    surface: S = b(c_r + c_t)/(2 cos Γ) exactly)."""
+    kite = wing("tapered", span=8.0, root_chord=1.2, tip_chord=0.6, sweep_deg=15.0, dihedral_deg=6.0, panels=12, spacing="linear")
+    assert not kite.reference  # every value a default
+    host = awevsm.reference_values(kite)
+    traced = jax.jit(lambda k: awevsm.reference_values(k))(kite)
+    for k in ("area", "span", "chord", "point"):
+        assert isinstance(host[k], jax.Array)
+        np.testing.assert_allclose(host[k], traced[k], rtol=1e-14, atol=0)
+    assert float(host["span"]) == pytest.approx(8.0, rel=1e-12)
+    cos = np.cos(np.radians(6.0))
+    assert float(host["area"]) == pytest.approx(8.0 * 0.9 / cos, rel=1e-12)
+    d_area = jax.jit(jax.grad(lambda s: awevsm.reference_values(kite.replace(**{"wing.span": s}))["area"]))(8.0)
+    assert float(d_area) == pytest.approx(0.9 / cos, rel=1e-12)
 
 
 def test_llt_matches_analytic_lifting_line(elliptic16):

@@ -218,10 +218,16 @@ def test_trim_sensitivities_match_resolved_trims(kite, cond, sens):
 
 @pytest.mark.slow
 def test_autodiff_through_trim_equals_sensitivities(kite, cond, sens):
-    """``jax.jacfwd`` and ``jax.grad`` through :func:`trim` (its root's implicit
-    ``custom_jvp`` rule, around the Levenberg–Marquardt loop) give the implicit-function
-    derivatives that :func:`trim_sensitivities` forms directly, which
-    test_trim_sensitivities_match_resolved_trims checks against re-solved trims."""
+    """Forward and reverse mode through :func:`trim` (its root's implicit ``custom_jvp``
+    rule, around the Levenberg–Marquardt loop) give the implicit-function derivatives
+    that :func:`trim_sensitivities` forms directly, which
+    test_trim_sensitivities_match_resolved_trims checks against re-solved trims.
+
+    One program: ``jax.linearize`` (the JVP that ``jax.jacfwd`` maps over the basis)
+    applied to both parameter directions, and its transpose (the pullback that
+    ``jax.grad`` runs) applied to dU0; as two programs, ``jit(jacfwd)`` and
+    ``jit(grad)`` would each compile the loop and the rule again (twice the time).
+    """
 
     def x_of(p):
         k = kite.replace(**{"mass.mass": p[1]})
@@ -230,11 +236,14 @@ def test_autodiff_through_trim_equals_sensitivities(kite, cond, sens):
     p0 = jnp.array([float(cond.wind), float(kite.params["mass"]["mass"])])
     ref = np.stack([np.asarray(sens["wind"]), np.asarray(sens["mass"])], 1)
     col = np.abs(ref).max(axis=0)
-    # Jitted: one program each, instead of the rule's programs plus a few hundred eager
-    # operations (kite.replace, the conditions) dispatched one by one on tracers.
-    J = np.asarray(jax.jit(jax.jacfwd(x_of))(p0))
+    @jax.jit  # instead of the rule's programs plus a few hundred eager operations
+    def forward_and_reverse(p):
+        _, jvp = jax.linearize(x_of, p)
+        (vjp_u0,) = jax.linear_transpose(jvp, p)(jnp.eye(6)[0])  # dU0/d(wind, mass)
+        return jax.vmap(jvp, out_axes=1)(jnp.eye(2)), vjp_u0
+
+    J, g = map(np.asarray, forward_and_reverse(p0))
     assert np.abs(J - ref).max(axis=0) / col == pytest.approx([0, 0], abs=1e-10), (J, ref)
-    g = np.asarray(jax.jit(jax.grad(lambda p: x_of(p)[0]))(p0))  # dU0/d(wind, mass), reverse mode
     assert np.abs(g - ref[0]) / col == pytest.approx([0, 0], abs=1e-10), (g, ref[0])
 
 

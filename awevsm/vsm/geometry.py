@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from awevsm.errors import InputError
-from awevsm.vsm.panels import Panels, build_panels, surface_ends
+from awevsm.vsm.panels import Panels, build_panels, surface_ends, surface_panels
 from awevsm.vsm.polars import PolarSet
 
 __all__ = [
@@ -492,26 +492,28 @@ def polar_control_problems(spec: KiteSpec, polars: PolarSet) -> list[tuple[int, 
 
 
 def reference_values(kite: Kite, panels: Panels | None = None) -> dict[str, Any]:
-    """Reference area, span, chord and moment point, with defaults filled in.
-
-    Defaults come from the first surface: projected area Σ c·w, span (extent of the
-    panel edges normal to x), mean aerodynamic chord Σ c²w / Σ cw; the point is the
-    origin.
-    """
-    ref = dict(kite.reference)
-    missing = {"area", "span", "chord"} - set(ref)
-    if missing:
-        panels = build_panels(kite) if panels is None else panels
-        sl = surface_slices(kite.spec)[kite.spec.surfaces[0].name]
-        c, w = panels.chord[sl], panels.width[sl]
+    """Reference area, span, chord and moment point, with defaults filled in: from the
+    first surface the projected area Σ c·w, the span (extent of the panel edges normal
+    to x) and the mean aerodynamic chord Σ c²w / Σ cw (on the host, in NumPy, when that
+    surface is concrete); the point is the origin."""
+    ref, first = dict(kite.reference), kite.spec.surfaces[0]
+    p = kite.params[first.name]
+    if {"area", "span", "chord"} - set(ref):
+        if panels is None and not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(p)):
+            # Op by op in jnp outside jit, the panels cost tens of ms of dispatch.
+            q, xp = surface_panels(first, {k: np.asarray(v) for k, v in p.items()}, np), np
+        else:
+            sl = surface_slices(kite.spec)[first.name]
+            panels = build_panels(kite) if panels is None else panels
+            q, xp = {k: getattr(panels, k)[sl] for k in ("chord", "width", "A", "B")}, jnp
+        c, w, new = q["chord"], q["width"], {}
         if "area" not in ref:
-            ref["area"] = jnp.sum(c * w)
+            new["area"] = xp.sum(c * w)
         if "chord" not in ref:
-            ref["chord"] = jnp.sum(c * c * w) / jnp.sum(c * w)
+            new["chord"] = xp.sum(c * c * w) / xp.sum(c * w)
         if "span" not in ref:
-            pts = jnp.concatenate([panels.A[sl], panels.B[sl]], axis=0)
-            axis = 2 if kite.spec.surfaces[0].vertical else 1
-            ref["span"] = jnp.max(pts[:, axis]) - jnp.min(pts[:, axis])
-    if "point" not in ref:
-        ref["point"] = jnp.zeros(3)
-    return ref
+            pts = xp.concatenate([q["A"], q["B"]], axis=0)[:, 2 if first.vertical else 1]
+            new["span"] = xp.max(pts) - xp.min(pts)
+        with jax.core.eval_context():  # host values stay concrete inside someone's trace
+            ref.update({k: jnp.asarray(v) for k, v in new.items()} if xp is np else new)
+    return ref if "point" in ref else {**ref, "point": jnp.zeros(3)}

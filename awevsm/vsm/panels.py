@@ -32,6 +32,7 @@ __all__ = [
     "explicit_sections",
     "parametric_sections",
     "surface_ends",
+    "surface_panels",
     "surface_sections",
 ]
 
@@ -144,7 +145,9 @@ def surface_sections(spec: SurfaceSpec):
     return parametric_sections if spec.kind == "parametric" else explicit_sections
 
 
-def _surface_panels(spec: SurfaceSpec, p: dict, xp=jnp):
+def surface_panels(spec: SurfaceSpec, p: dict, xp=jnp) -> dict:
+    """The panel arrays of one surface (the fields of :class:`Panels`, a mapping),
+    from its parameters ``p`` in namespace ``xp``."""
     edge_t, mid_t = spec.stations()
     runs = spec.runs()
     if len(runs) == 1:
@@ -214,14 +217,28 @@ def surface_ends(spec: SurfaceSpec, p: dict) -> list[tuple[np.ndarray, float]]:
     return out
 
 
-def build_panels(kite: Kite, xp=jnp) -> Panels:
+def build_panels(kite: Kite, xp=None) -> Panels:
     """Discretise every surface of ``kite`` and concatenate the panels.
 
-    Pure and jittable; differentiable in all of ``kite.params``. ``xp=numpy``: on the
-    host, for concrete parameters given as NumPy arrays (nothing to compile; the same
-    operations, so the same numbers to rounding).
+    Pure and jittable; differentiable in all of ``kite.params``. ``xp=None``: when no
+    surface parameter is a tracer, built in NumPy on the host and returned as jax
+    arrays (concrete, also inside a trace), else traced in ``jax.numpy``; ``xp=numpy``
+    returns the NumPy arrays. Both give the same numbers to rounding (the same
+    operations).
     """
-    parts = [_surface_panels(s, kite.params[s.name], xp) for s in kite.spec.surfaces]
+    params = [kite.params[s.name] for s in kite.spec.surfaces]
+    if xp is None:
+        if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(params)):
+            xp = jnp
+        else:
+            # Op by op in jnp, outside jit each operation dispatches alone and compiles
+            # on first use (over a hundred small programs the first time).
+            host = build_panels(kite, np)
+            with jax.core.eval_context():
+                return jax.device_put(host)
+    if xp is np:
+        params = [{k: np.asarray(v) for k, v in p.items()} for p in params]
+    parts = [surface_panels(s, p, xp) for s, p in zip(kite.spec.surfaces, params, strict=True)]
     panels = Panels(**{k: xp.concatenate([p[k] for p in parts], axis=0) for k in parts[0]})
     if xp is np:
         return panels
