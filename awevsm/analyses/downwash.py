@@ -54,6 +54,7 @@ def _mask(kite: Kite, surfaces) -> np.ndarray:
 
 @partial(jax.jit, static_argnames=("options", "surfaces", "core_cross"))
 def _induced(kite: Kite, state: State, points, options: SolverOptions, surfaces, core_cross):
+    points = jnp.atleast_2d(points)
     res = solve_jitted(kite, state, options)
     panels = build_panels(kite)
     gamma = res.gamma * jnp.asarray(_mask(kite, surfaces))
@@ -86,10 +87,11 @@ def induced_velocity(
     extra core in strip widths (0: the plain discrete field; ``options.core_cross``:
     what another surface's control point sees inside the solve).
     """
-    points = jnp.atleast_2d(jnp.asarray(points, dtype=float))
-    if isinstance(surfaces, list):
-        surfaces = tuple(surfaces)
-    return _induced(kite, state, points, options, surfaces, float(core_cross))
+    return _induced(kite, state, jnp.asarray(points, dtype=float), options, _names(surfaces), float(core_cross))
+
+
+def _names(surfaces):
+    return tuple(surfaces) if isinstance(surfaces, list) else surfaces
 
 
 def downwash_angle(
@@ -101,7 +103,14 @@ def downwash_angle(
     core_cross: float = 0.0,
 ):
     """Downwash angle ε [rad] at ``points`` (M,) — differentiable (``jax.jacfwd``)."""
-    u, _ = induced_velocity(kite, state, points, surfaces, options, core_cross)
+    return _downwash(kite, state, jnp.asarray(points, dtype=float), options, _names(surfaces), float(core_cross))
+
+
+@partial(jax.jit, static_argnames=("options", "surfaces", "core_cross"))
+def _downwash(kite: Kite, state: State, points, options: SolverOptions, surfaces, core_cross):
+    # One program with the induced velocity: eager, the angle's dozen operations would
+    # each compile on first use.
+    u, _ = _induced(kite, state, points, options, surfaces, core_cross)
     v_hat = state.velocity / state.airspeed
     e_lift = jnp.stack([-jnp.sin(state.alpha), 0.0 * state.alpha, jnp.cos(state.alpha)])
     return jnp.arctan2(-(u @ e_lift), state.airspeed + u @ v_hat)
