@@ -76,6 +76,18 @@ ROWS = {
         "T.trim_sensitivities(kite, cond, T.TrimOptions(), parameters=('wind', 'mass'))",
     ),
     "trim_lumped": (_SETUP_TRIM, "float(T.trim(kite, cond, T.TrimOptions(tether='lumped')).x[0])"),
+    # Entry points outside the pass; those that need a result get it in the setup
+    # (their row is the first call after it, as a user meets it).
+    "linear_stability": (_SETUP_TRIM + "r = T.trim(kite, cond, T.TrimOptions())\n", "T.linear_stability(kite, cond, r)"),
+    "downwash": (
+        _SETUP_SOLVE + "from awevsm.analyses.downwash import downwash_angle\n",
+        "np.asarray(downwash_angle(kite, st, np.array([[20.0, 0.0, 1.0], [25.0, 0.0, 1.0]])))",
+    ),
+    "frozen": (_SETUP_SOLVE, "float(awevsm.solve_frozen(awevsm.freeze(kite), kite, st).CL)"),
+    "spanwise_figure": (
+        _SETUP_SOLVE + "from awevsm import plots\nres = awevsm.solve(kite, st)\n",
+        "plots.spanwise_figure(kite, res)",
+    ),
 }
 PASS_ORDER = ("solve", "grad", "stability", "sweep", "trim", "trim_sensitivities", "trim_lumped")
 CLI_ROWS = {
@@ -193,6 +205,8 @@ def measure(sides: dict[str, tuple[str, Path]], rows: list[str], reps: int, cli:
                 add(side, row, "hit", _run_child(py, src, [row], cache, None)["rows"][row]["total"])
                 log(f"  rep {rep + 1} {side:9s} {row:20s} {r['rows'][row]['total']:7.2f} s")
         for side, (py, src) in sides.items():
+            if not any(x in rows for x in PASS_ORDER):
+                break
             r = _run_child(py, src, [x for x in PASS_ORDER if x in rows], None, None)
             add(side, "pass", "total", sum(v["total"] for v in r["rows"].values()) + r["import"])
             for k in ("trace", "lower", "compile", "progs"):
