@@ -18,6 +18,7 @@ import pytest
 import awevsm
 import awevsm.flight as T
 from awevsm.cli import trim as trim_cli
+from awevsm.flight import dynamics
 from awevsm.flight.evaluation import host_evaluation
 from awevsm.flight.parameters import apply_parameter
 from awevsm.flight.problem import effective_problem, iteration_status
@@ -288,7 +289,14 @@ def test_lumped_tether_trim_and_comparison(kite, cond, base):
 
 @pytest.mark.slow
 def test_linear_stability_about_trim(kite, cond, base):
+    """A concrete kite's A takes the VSM's part from the shared state-Jacobian program
+    (the chain rule through value + J·(s − s0)); it equals ``jax.jacfwd`` of the
+    rigid-body equations through the VSM itself (the traced path) to rounding."""
     st = T.linear_stability(kite, cond, base, OPTS)
+    A_ad, rhs_ad = map(np.asarray, dynamics.linearise_through_vsm(kite, *effective_problem(cond, OPTS), base.x))
+    scale = np.max(np.abs(A_ad), axis=0)  # per column: the states' units differ
+    assert np.all(np.abs(st.A - A_ad) <= 1e-11 * scale + 1e-14), np.max(np.abs(st.A - A_ad) / (scale + 1e-300))
+    np.testing.assert_allclose(st.rhs_at_trim, rhs_ad, rtol=0, atol=1e-10)
     # The trim is an equilibrium of the rigid-body equations in the rotating frame.
     assert np.abs(st.rhs_at_trim).max() < 1e-8
     assert st.A.shape == (12, 12) and np.all(np.isfinite(st.A))

@@ -7,9 +7,10 @@ equation folds. Past it the Γ problem has no attached-flow root and no trim exi
 that branch: the diagnosis must say so, naming the fin, its tip panels and the rudder.
 """
 
+from importlib import resources
+
 import numpy as np
 import pytest
-from importlib import resources
 
 import awevsm
 import awevsm.flight as T

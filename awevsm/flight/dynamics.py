@@ -10,8 +10,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awevsm import _compile
 from awevsm.errors import InputError
 from awevsm.flight.balance import GEOMETRY_TO_BODY, frames, full_controls
+from awevsm.flight.evaluation import linear_aero
 from awevsm.flight.problem import (
     TrimConditions,
     TrimOptions,
@@ -19,14 +21,17 @@ from awevsm.flight.problem import (
     control_indices,
     effective_problem,
     is_traced,
+    kite_about_cg,
     mass_properties,
 )
 from awevsm.flight.tether import lumped_tether, simple_tether
+from awevsm.vsm import solve as _aero
 from awevsm.vsm.geometry import Kite, reference_values
 from awevsm.vsm.solve import solve as _vsm_solve
+from awevsm.vsm.solve import state_vector
 from awevsm.vsm.state import State
 
-__all__ = ["LinearStability", "STABILITY_STATES", "linear_stability"]
+__all__ = ["LinearStability", "STABILITY_STATES", "linear_stability", "linearise_through_vsm"]
 
 _D = GEOMETRY_TO_BODY
 
@@ -52,24 +57,14 @@ class LinearStability:
 STABILITY_STATES = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
 
 
-def _rigid_rhs(kite, conditions, options, xt, s):
-    """Rigid-body equations of motion in the rotating frame R (docs/trim.md, §7).
-
-    ``s`` = (δr (3) CG displacement in R [m], δv (3) CG velocity relative to R [m/s],
-    δΘ (3) roll, pitch, yaw perturbation angles of the body (3-2-1 Euler angles, on top
-    of the trim pitch) [rad], δω (3) body rates relative to the trim rotation, body
-    axes [rad/s]). Frame R rotates at ω = −Ω ẑ_R about the circle axis, which passes
-    at −R0 ŷ_R from the trim CG; the ground station is fixed in R. Quasi-steady VSM
-    aerodynamics; the tether as in the trim (the lumped tether quasi-statically).
-    """
+def _rigid_kinematics(kite, conditions, options, xt, s) -> dict:
+    """The frames, velocities and VSM state of the perturbed kite (:func:`_rigid_rhs`)."""
     idx = control_indices(kite, options)
     mp = mass_properties(kite)
-    m, cg, inertia, att = mp["mass"], mp["cg"], mp["inertia"], mp["attachment"]
-    U0, R0, eps = xt[0], xt[1], xt[2]
+    U0, R0 = xt[0], xt[1]
     u = full_controls(kite, xt[3:6], idx)
     C0, wind_R, grav_R = frames(conditions)
-    Omega = U0 / R0
-    om_R = jnp.stack([0.0, 0.0, -Omega])
+    om_R = jnp.stack([0.0, 0.0, -U0 / R0])
     dr, dv, ang, dw = s[0:3], s[3:6], s[6:9], s[9:12]
     ph, th, ps = ang[0], ang[1], ang[2]
     cph, sph, cth, sth, cps, sps = (
@@ -89,17 +84,40 @@ def _rigid_rhs(kite, conditions, options, xt, s):
     r_axis = jnp.stack([dr[0], R0 + dr[1], dr[2]])
     v_in = dv + jnp.cross(om_R, r_axis)  # inertial velocity of the CG, R components
     w_B = C.T @ om_R + dw  # total body angular velocity
-    # Aerodynamics.
-    kite_cg = kite.replace(**{"reference.point": cg})
-    v_air_R = wind_R - v_in
-    v_air_K = _D * (C.T @ v_air_R)
+    kite_cg = kite.replace(**{"reference.point": mp["cg"]})
+    v_air_K = _D * (C.T @ (wind_R - v_in))
     V = jnp.sqrt(jnp.sum(v_air_K**2))
     alpha = jnp.arctan2(v_air_K[2], v_air_K[0])
     beta = jnp.arctan2(-v_air_K[1], jnp.sqrt(v_air_K[0] ** 2 + v_air_K[2] ** 2))
     ref = reference_values(kite_cg)
     rates = jnp.stack([w_B[0] * ref["span"], w_B[1] * ref["chord"], w_B[2] * ref["span"]]) / (2 * V)
     st = State(alpha=alpha, beta=beta, airspeed=V, rho=conditions.rho, rates=rates, controls=u)
-    res = _vsm_solve(kite_cg, st, options.solver)
+    return dict(
+        mp=mp, C0=C0, C=C, om_R=om_R, wind_R=wind_R, grav_R=grav_R, r_axis=r_axis, w_B=w_B,
+        kite_cg=kite_cg, state=st, angles=(sph, cph, th, cth),
+    )  # fmt: skip
+
+
+def _rigid_rhs(kite, conditions, options, xt, s, aero=None):
+    """Rigid-body equations of motion in the rotating frame R (docs/trim.md, §7).
+
+    ``s`` = (δr (3) CG displacement in R [m], δv (3) CG velocity relative to R [m/s],
+    δΘ (3) roll, pitch, yaw perturbation angles of the body (3-2-1 Euler angles, on top
+    of the trim pitch) [rad], δω (3) body rates relative to the trim rotation, body
+    axes [rad/s]). Frame R rotates at ω = −Ω ẑ_R about the circle axis, which passes
+    at −R0 ŷ_R from the trim CG; the ground station is fixed in R. Quasi-steady VSM
+    aerodynamics; the tether as in the trim (the lumped tether quasi-statically).
+    ``aero(kite_cg, state) → Result``: the aerodynamics (default: the VSM solve).
+    """
+    kin = _rigid_kinematics(kite, conditions, options, xt, s)
+    mp, C0, C, om_R, wind_R, grav_R = (kin[k] for k in ("mp", "C0", "C", "om_R", "wind_R", "grav_R"))
+    m, cg, inertia, att = mp["mass"], mp["cg"], mp["inertia"], mp["attachment"]
+    R0, eps = xt[1], xt[2]
+    r_axis, w_B = kin["r_axis"], kin["w_B"]
+    sph, cph, th, cth = kin["angles"]
+    dr, dv, dw = s[0:3], s[3:6], s[9:12]
+    solve = (lambda k, st: _vsm_solve(k, st, options.solver)) if aero is None else aero
+    res = solve(kin["kite_cg"], kin["state"])
     f_aero = C @ (_D * res.force)
     m_aero = _D * res.moment
     # Tether: ground station fixed in R (from the trim geometry).
@@ -148,14 +166,49 @@ def linear_stability(
         raise InputError(
             "reel_out", float(v_r), "0 m/s: the linearised dynamics hold the tether length fixed"
         )
-    A, rhs0 = _linearise(kite, *effective_problem(conditions, options), result.x)
+    c_eff, o_eff = effective_problem(conditions, options)
+    xt = result.x
+    kite_cg = None if is_traced(kite, conditions, xt) else kite_about_cg(kite)
+    if kite_cg is None or _aero.known_geometry(kite_cg, o_eff.solver) is None:
+        A, rhs0 = linearise_through_vsm(kite, c_eff, o_eff, xt)
+    else:
+        # The aerodynamics and their state Jacobian from the VSM program that the trim,
+        # stability_derivatives and eager AD of solve share, the rest from a program
+        # without the VSM: after a trim nothing of the VSM is compiled again.
+        xt = jax.device_put(np.asarray(xt, dtype=float))
+        s0 = np.asarray(_rigid_state(kite, c_eff, xt, options=o_eff))
+        a0, j_a, _ = _aero.state_jacobian(kite_cg, _aero.state_at(s0), o_eff.solver)
+        A, rhs0 = _linearise_chained(kite, c_eff, xt, a0, j_a, s0, options=o_eff)
     A = np.asarray(A)
     return LinearStability(A=A, eigenvalues=np.linalg.eigvals(A), rhs_at_trim=np.asarray(rhs0))
 
 
 @partial(jax.jit, static_argnames=("options",))
-def _linearise(kite, conditions, options, xt):
-    """``(A, f(0))``: the Jacobian of :func:`_rigid_rhs` at the trim and its value."""
+def linearise_through_vsm(kite, conditions, options, xt):
+    """``(A (12, 12), f(0) (12,))``: the Jacobian of the rigid-body equations at the
+    trim unknowns ``xt`` and their value, by ``jax.jacfwd`` through the VSM (the path
+    of traced inputs, and of a kite without cached geometry). ``conditions`` and
+    ``options`` already :func:`~awevsm.flight.problem.effective_problem`."""
     f = lambda s: _rigid_rhs(kite, conditions, options, xt, s)  # noqa: E731
     s0 = jnp.zeros(12)
     return jax.jacfwd(f)(s0), f(s0)
+
+
+def _rigid_state_impl(kite, conditions, xt, options):
+    """The VSM state vector of the kite at the trim (s = 0)."""
+    return state_vector(jnp, _rigid_kinematics(kite, conditions, options, xt, jnp.zeros(12))["state"])
+
+
+_rigid_state = _compile.Program(_rigid_state_impl, ("options",), quick_only=True, name="awevsm.rigid_state")
+
+
+def _linearise_chained_impl(kite, conditions, xt, a0, j_a, s0, options):
+    """:func:`linearise_through_vsm` with the aerodynamics ``a0 + j_a (s − s0)``
+    (``linear_aero``), exact in value and first derivative at the trim's state vector
+    ``s0``."""
+    f = lambda s: _rigid_rhs(kite, conditions, options, xt, s, aero=linear_aero(a0, j_a, s0))  # noqa: E731
+    s = jnp.zeros(12)
+    return jax.jacfwd(f)(s), f(s)
+
+
+_linearise_chained = _compile.Program(_linearise_chained_impl, ("options",), name="awevsm.linear_stability")

@@ -19,10 +19,9 @@ from awevsm.flight.guess import default_guess
 from awevsm.flight.parameters import GEOMETRY_PARAMETERS, apply_parameters
 from awevsm.flight.problem import TrimOptions, kite_about_cg
 from awevsm.vsm import solve as _aero
-from awevsm.vsm.solve import unpack
-from awevsm.vsm.state import State
+from awevsm.vsm.solve import state_vector, unpack
 
-__all__ = ["host_evaluation"]
+__all__ = ["host_evaluation", "linear_aero"]
 
 
 def _evaluate_impl(kite, conditions, x, p, options, tail):
@@ -48,15 +47,10 @@ def _evaluate_impl(kite, conditions, x, p, options, tail):
 _evaluate = _compile.Program(_evaluate_impl, ("options", "tail"), name="awevsm.trim")
 
 
-def _state_vector(xp, st: State):
-    """A state's :data:`awevsm.vsm.solve.STATE_VECTOR` (α, β, V, ρ, p̂, q̂, r̂, controls)."""
-    return xp.concatenate([xp.stack([st.alpha, st.beta, st.airspeed, st.rho]), st.rates, st.controls])
-
-
 def _trim_state_impl(kite, conditions, x, p, options, tail):
     """The VSM state vector at the unknowns x (6,), with ``p`` applied."""
     k, c = apply_parameters(kite, conditions, p, tail)
-    return _state_vector(jnp, kinematics(k, c, x, options)["state"])
+    return state_vector(jnp, kinematics(k, c, x, options)["state"])
 
 
 _trim_state = _compile.Program(
@@ -71,8 +65,7 @@ def _balance_impl(kite, conditions, x, p, a0, j_a, s0, options, tail):
     derivative at x, so ``jax.jacfwd`` gives the chain rule ∂r/∂x = r_x + r_A j_a s_x
     without the VSM in the program."""
 
-    def aero(kite_cg, st):
-        return unpack(a0 + j_a @ (_state_vector(jnp, st) - s0))
+    aero = linear_aero(a0, j_a, s0)
 
     def r(x, p):
         k, c = apply_parameters(kite, conditions, p, tail)
@@ -81,6 +74,18 @@ def _balance_impl(kite, conditions, x, p, a0, j_a, s0, options, tail):
 
     (Jx, Jp), summary = jax.jacfwd(r, argnums=(0, 1), has_aux=True)(x, p)
     return Jx, Jp, summary
+
+
+def linear_aero(a0, j_a, s0):
+    """``aero(kite_cg, state) → Result``: the aerodynamics ``a0 + j_a (s − s0)`` of the
+    state vector s, with ``a0`` the packed result (``awevsm.vsm.solve.pack``) and ``j_a``
+    its state Jacobian at ``s0``: exact in value and first derivative at s0, so
+    ``jax.jacfwd`` of what uses it is the chain rule, with no VSM in the program."""
+
+    def aero(kite_cg, st):
+        return unpack(a0 + j_a @ (state_vector(jnp, st) - s0))
+
+    return aero
 
 
 _balance = _compile.Program(_balance_impl, ("options", "tail"), name="awevsm.trim_balance")
@@ -111,7 +116,7 @@ def host_evaluation(kite, conditions, options: TrimOptions, p: dict, tail: str):
         return _aero.state_jacobian(kite_cg, _aero.state_at(s), options.solver)
 
     def clcd(_, st):
-        a, _, ref = aero_at(_state_vector(np, st))
+        a, _, ref = aero_at(state_vector(np, st))
         res = unpack(a)
         return float(res.CL), float(res.CD), float(ref[0])
 

@@ -48,6 +48,7 @@ __all__ = [
     "solve_program",
     "solve_shared",
     "state_at",
+    "state_vector",
     "state_jacobian",
     "state_jacobian_program",
 ]
@@ -117,6 +118,12 @@ STATE_VECTOR = ("alpha", "beta", "airspeed", "rho", "p", "q", "r")
 def state_at(x) -> State:
     """The :class:`State` of a state vector (:data:`STATE_VECTOR`)."""
     return State(alpha=x[0], beta=x[1], airspeed=x[2], rho=x[3], rates=x[4:7], controls=x[7:])
+
+
+def state_vector(xp, st: State):
+    """The state vector (:data:`STATE_VECTOR`, then the controls) of ``st``, in namespace
+    ``xp``: the inverse of :func:`state_at`."""
+    return xp.concatenate([xp.stack([st.alpha, st.beta, st.airspeed, st.rho]), st.rates, st.controls])
 
 
 def _state_jacobian_impl(buffers, x, options: SolverOptions, layout):
