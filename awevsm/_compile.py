@@ -249,6 +249,8 @@ class Program:
         self._unproven: dict = {}  # signature → file of a loaded executable not yet run
 
     def __call__(self, *args, **static):
+        if self._moved_up and _store is None:  # a hot program's steady state: the least Python
+            return self._optimised(*args, **static)
         if not _cpu():
             return self.jitted(*args, **static)
         key = None

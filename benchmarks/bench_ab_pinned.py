@@ -15,7 +15,7 @@ on ``PYTHONPATH`` (the package imports itself by absolute name, so it must be th
 
 Usage::
 
-    python benchmarks/bench_ab_pinned.py REF [--panels 31,100,200] [--calls solve,stability] [--reps 6] [--core 1] [--write NAME]
+    python benchmarks/bench_ab_pinned.py REF [--panels 31,100,200] [--calls solve,stability,frozen] [--reps 6] [--core 1] [--write NAME]
 """
 
 from __future__ import annotations
@@ -46,6 +46,10 @@ def state(a):
 if call == "solve":
     def f(a):
         np.asarray(awevsm.solve(kite, state(a), opts).gamma)
+elif call == "frozen":
+    system = awevsm.freeze(kite, opts)
+    def f(a):
+        np.asarray(awevsm.solve_frozen(system, kite, state(a), opts).gamma)
 else:
     def f(a):
         jax.block_until_ready(awevsm.stability_derivatives(kite, state(a), opts).stability)
@@ -53,7 +57,7 @@ alphas = np.linspace(0.0, 10.0, 11)
 for a in alphas:
     f(a)
 ts = []
-for k in range(60 if call == "solve" else 20):
+for k in range(20 if call == "stability" else 60):
     for a in alphas + 1e-3 * k:
         t = time.perf_counter()
         f(a)
@@ -79,7 +83,8 @@ def main(argv=None) -> int:
     ap.add_argument("ref", help="git ref to compare the working tree with")
     ap.add_argument("--panels", default="31,100,200")
     ap.add_argument(
-        "--calls", default="solve", help="solve, stability (awevsm.stability_derivatives) or both"
+        "--calls", default="solve",
+        help="comma-separated: solve, stability (awevsm.stability_derivatives), frozen (awevsm.solve_frozen, wake along x)",
     )
     ap.add_argument("--reps", type=int, default=6, help="processes per version and case")
     ap.add_argument("--core", type=int, default=1)
@@ -99,7 +104,7 @@ def main(argv=None) -> int:
         (c, int(p), w)
         for c in a.calls.split(",")
         for p in a.panels.split(",")
-        for w in ("body", "freestream")
+        for w in (("body",) if c == "frozen" else ("body", "freestream"))
     ]
     for call, n, wake in cases:
         times = {k: [] for k in sides}
@@ -118,7 +123,7 @@ def main(argv=None) -> int:
         f"- ref: `{a.ref}`; working tree at HEAD {head.stdout.strip()} plus uncommitted changes, if any",
         f"- command: `python benchmarks/bench_ab_pinned.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
         f"- {a.reps} processes per version and case, alternating, each pinned to core {a.core}; each process's "
-        "median of 660 single solves or 220 `stability_derivatives` (rectangular wing, span 10 m, chord 1 m, "
+        "median of 660 single solves (or frozen solves) or 220 `stability_derivatives` (rectangular wing, span 10 m, chord 1 m, "
         "thin airfoil, α 0…10°); "
         "the median of the processes' medians, and their spread (lowest, highest) about it",
         "",

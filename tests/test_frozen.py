@@ -4,7 +4,10 @@ Kept fast: the 12-panel dihedral wing of test_sweep and the small tails kite of 
 test suite, one compiled shape each.
 """
 
+import dataclasses
+
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from conftest import wing
@@ -117,6 +120,19 @@ def test_frozen_vmaps_over_states(system):
     for i, a in enumerate(alphas):
         one = awevsm.solve(KITE, awevsm.State.create(a, airspeed=23.0, rho=1.1), BODY)
         np.testing.assert_allclose(float(batch.CL[i]), float(one.CL), rtol=1e-11, atol=1e-14)
+
+
+def test_frozen_inside_jit_with_any_argument_traced(system):
+    """Concrete calls take the tiered program (awevsm._compile), calls inside a trace
+    its plain jit, whichever argument carries the tracer: only the kite, only the rates,
+    only the system."""
+    st = awevsm.State.create(0.05, 0.02, 23.0, 1.1, (0.01, 0.0, 0.0))
+    ref = float(solve_frozen(system, KITE, st, BODY).CL)
+    by_kite = jax.jit(lambda k: solve_frozen(system, k, st, BODY).CL)(KITE)
+    by_rates = jax.jit(lambda p: solve_frozen(system, KITE, dataclasses.replace(st, rates=jnp.stack([p, 0.0, 0.0])), BODY).CL)(0.01)
+    by_system = jax.jit(lambda s: solve_frozen(s, KITE, st, BODY).CL)(system)
+    for got in (by_kite, by_rates, by_system):
+        assert float(got) == pytest.approx(ref, rel=1e-12)
 
 
 def test_frozen_needs_the_wake_along_x():

@@ -20,11 +20,15 @@ vortex system rebuilt: differentiate :func:`awevsm.solve` for those.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 from functools import partial
 
 import jax
+import numpy as np
+from jax.core import Tracer
 
+from awevsm import _compile
 from awevsm.vsm.circulation import SolverOptions, chord_solve_batch, solve_gamma
 from awevsm.vsm.geometry import Kite
 from awevsm.vsm.induction import VortexSystem, check_body_wake, vortex_system
@@ -57,13 +61,52 @@ def freeze(kite: Kite, options: SolverOptions = SolverOptions(wake="body"), refe
     check_body_wake(options)
     if reference is None:
         reference = State.create(alpha=0.0873, airspeed=1.0)
-    return _freeze(kite, reference, options)
+    return _program(_freeze, kite, reference)(kite, reference, options=options)
 
 
-@partial(jax.jit, static_argnames=("options",))
-def _freeze(kite: Kite, reference: State, options: SolverOptions) -> FrozenSystem:
+def _program(program: _compile.Program, kite: Kite, state: State, system=None):
+    """``program`` for concrete arguments (its tiers, awevsm._compile), its plain
+    ``jax.jit`` inside someone's trace."""
+    return program.jitted if _traced(kite, state, system) else program
+
+
+#: The kites last found concrete (id → kite; kept, so their ids are not reused). A kite
+#: is immutable, so one that was concrete stays concrete.
+_CONCRETE_KITES: collections.OrderedDict = collections.OrderedDict()
+
+_PLAIN = frozenset((np.ndarray, np.float64, float, int))
+
+
+def _traced(kite: Kite, state: State, system) -> bool:
+    # Without flattening pytrees where it can: a frozen solve takes about 0.2 ms, and
+    # flattening the arguments before the call measured 10 µs of it.
+    # A state's fields are arrays or scalars (the solve takes no other pytree there).
+    for x in (state.alpha, state.beta, state.airspeed, state.rho, state.rates, state.controls):
+        if type(x) not in _PLAIN and isinstance(x, Tracer):
+            return True
+    if system is not None and isinstance(system.j_inv, Tracer):  # its arrays: all traced or none
+        return True
+    if _CONCRETE_KITES.get(id(kite)) is kite:
+        return False
+    if _any_tracer((kite.params, kite.reference)):
+        return True
+    _CONCRETE_KITES[id(kite)] = kite
+    while len(_CONCRETE_KITES) > 8:
+        _CONCRETE_KITES.popitem(last=False)
+    return False
+
+
+def _any_tracer(tree) -> bool:
+    return any(isinstance(x, Tracer) for x in jax.tree_util.tree_leaves(tree))
+
+
+def _freeze_impl(kite: Kite, reference: State, options: SolverOptions) -> FrozenSystem:
     v = vortex_system(kite, options)
     return FrozenSystem(v.panels, v.ref, v.cp, v.matrices, reference_inverse(kite, reference, options))
+
+
+#: It runs once per kite: it stays quick.
+_freeze = _compile.Program(_freeze_impl, ("options",), quick_only=True, name="awevsm.freeze")
 
 
 def solve_frozen(
@@ -73,12 +116,14 @@ def solve_frozen(
     options). Jitted; works under ``jax.vmap``, ``jax.grad`` and ``jax.jacfwd`` in the
     state. Concrete results are NumPy arrays, as for :func:`awevsm.solve`."""
     check_body_wake(options)
-    return unpack(_solve_frozen_packed(system, kite, state, options))
+    return unpack(_program(_solve_frozen_packed, kite, state, system)(system, kite, state, options=options))
 
 
-@partial(jax.jit, static_argnames=("options",))
-def _solve_frozen_packed(system: FrozenSystem, kite: Kite, state: State, options: SolverOptions) -> jax.Array:
+def _solve_frozen_packed_impl(system: FrozenSystem, kite: Kite, state: State, options: SolverOptions):
     return pack(_solve_frozen(system, kite, state, options))
+
+
+_solve_frozen_packed = _compile.Program(_solve_frozen_packed_impl, ("options",), name="awevsm.solve_frozen")
 
 
 @partial(jax.jit, static_argnames=("options",))
