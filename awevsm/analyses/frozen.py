@@ -25,7 +25,6 @@ import dataclasses
 from functools import partial
 
 import jax
-import numpy as np
 from jax.core import Tracer
 
 from awevsm import _compile
@@ -74,15 +73,12 @@ def _program(program: _compile.Program, kite: Kite, state: State, system=None):
 #: is immutable, so one that was concrete stays concrete.
 _CONCRETE_KITES: collections.OrderedDict = collections.OrderedDict()
 
-_PLAIN = frozenset((np.ndarray, np.float64, float, int))
-
-
 def _traced(kite: Kite, state: State, system) -> bool:
-    # Without flattening pytrees where it can: a frozen solve takes about 0.2 ms, and
-    # flattening the arguments before the call measured 10 µs of it.
+    # Without flattening the arguments where it can: a frozen solve is short, and the
+    # flattening is a visible share of it (benchmarks/results/bench_ab_pinned_frozen.md).
     # A state's fields are arrays or scalars (the solve takes no other pytree there).
     for x in (state.alpha, state.beta, state.airspeed, state.rho, state.rates, state.controls):
-        if type(x) not in _PLAIN and isinstance(x, Tracer):
+        if isinstance(x, Tracer):
             return True
     if system is not None and isinstance(system.j_inv, Tracer):  # its arrays: all traced or none
         return True
