@@ -133,9 +133,9 @@ def param_group(kite, name: str) -> str:
 
 def is_concrete(value) -> bool:
     """False for a JAX tracer (or a container holding one): no value to check."""
-    import jax
+    from awevsm._tracing import is_traced  # jax only when a value is checked
 
-    return not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(value))
+    return not is_traced(value)
 
 
 def _shape_text(shape: tuple) -> str:

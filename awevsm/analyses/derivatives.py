@@ -23,6 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awevsm._tracing import is_traced
 from awevsm.status import Status
 from awevsm.vsm.circulation import SolverOptions
 from awevsm.vsm.geometry import Kite, reference_values
@@ -157,7 +158,7 @@ def stability_derivatives(kite: Kite, state: State, options: SolverOptions = Sol
     """
     from awevsm.vsm.solve import check_inputs
 
-    traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((kite, state)))
+    traced = is_traced(kite, state)
     check_inputs(kite, state, options, concrete=not traced)
     names = tuple(getattr(kite, "controls", ()))
     if state.controls.shape[-1] != len(names):
@@ -173,6 +174,5 @@ def stability_derivatives(kite: Kite, state: State, options: SolverOptions = Sol
     if fast is not None:  # concrete: the solve's state Jacobian, shared with jax.grad of solve
         d = _from_state_jacobian(*fast, state)
     else:
-        traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((kite, state)))
         d = _derivatives(kite, state, None if traced else known_geometry(kite, options), options=options)
     return dataclasses.replace(d, controls=tuple(names))

@@ -28,6 +28,7 @@ import jax
 from jax.core import Tracer
 
 from awevsm import _compile
+from awevsm._tracing import is_traced
 from awevsm.vsm.circulation import SolverOptions, chord_solve_batch, solve_gamma
 from awevsm.vsm.geometry import Kite
 from awevsm.vsm.induction import VortexSystem, check_body_wake, vortex_system
@@ -84,16 +85,12 @@ def _traced(kite: Kite, state: State, system) -> bool:
         return True
     if _CONCRETE_KITES.get(id(kite)) is kite:
         return False
-    if _any_tracer((kite.params, kite.reference)):
+    if is_traced(kite.params, kite.reference):
         return True
     _CONCRETE_KITES[id(kite)] = kite
     while len(_CONCRETE_KITES) > 8:
         _CONCRETE_KITES.popitem(last=False)
     return False
-
-
-def _any_tracer(tree) -> bool:
-    return any(isinstance(x, Tracer) for x in jax.tree_util.tree_leaves(tree))
 
 
 def _freeze_impl(kite: Kite, reference: State, options: SolverOptions) -> FrozenSystem:

@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awevsm._tracing import is_traced
 from awevsm.checks import RANGES
 from awevsm.errors import InputError
 from awevsm.flight.tether import LumpedOptions, TetherProperties
@@ -375,12 +376,6 @@ def kite_about_cg(kite: Kite) -> Kite:
     while len(_CG_KITES) > 8:
         _CG_KITES.popitem(last=False)
     return kite_cg
-
-
-def is_traced(*trees) -> bool:
-    """Whether any leaf of ``trees`` is a JAX tracer (inside ``jit``, ``grad`` …): the
-    entry points then take the traced path, otherwise NumPy on the host."""
-    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(trees))
 
 
 def iteration_status(xp, converged, residual, iterations, max_iter) -> Status:

@@ -25,6 +25,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from awevsm._tracing import is_traced
 from awevsm.errors import InputError
 from awevsm.vsm.panels import Panels, build_panels, surface_ends, surface_panels
 from awevsm.vsm.polars import PolarSet
@@ -499,7 +500,7 @@ def reference_values(kite: Kite, panels: Panels | None = None) -> dict[str, Any]
     ref, first = dict(kite.reference), kite.spec.surfaces[0]
     p = kite.params[first.name]
     if {"area", "span", "chord"} - set(ref):
-        if panels is None and not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(p)):
+        if panels is None and not is_traced(p):
             # Op by op in jnp outside jit, the panels cost tens of ms of dispatch.
             q, xp = surface_panels(first, {k: np.asarray(v) for k, v in p.items()}, np), np
         else:

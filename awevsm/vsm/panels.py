@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from awevsm._math import dot3
+from awevsm._tracing import is_traced
 from awevsm._xla import materialize
 
 if TYPE_CHECKING:
@@ -228,7 +229,7 @@ def build_panels(kite: Kite, xp=None) -> Panels:
     """
     params = [kite.params[s.name] for s in kite.spec.surfaces]
     if xp is None:
-        if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(params)):
+        if is_traced(params):
             xp = jnp
         else:
             # Op by op in jnp, outside jit each operation dispatches alone and compiles

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from awevsm import _compile, _flat, _implicit
+from awevsm._tracing import is_traced
 from awevsm.errors import InputError
 from awevsm.memory import check_memory
 from awevsm.status import Status
@@ -237,9 +238,7 @@ def _solve_ad_jvp(options, primals, tangents):
     kite_still = all(
         _implicit.is_zero(t) for t in jax.tree_util.tree_leaves(dkite, is_leaf=_implicit.is_zero)
     )
-    concrete = not any(
-        isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((kite, state, gamma0))
-    )
+    concrete = not is_traced(kite, state, gamma0)
     fast = None
     if kite_still and concrete and gamma0 is None:
         # The primals are concrete, but JAX binds by the ambient trace (linearize's under
@@ -366,7 +365,7 @@ def solve(kite: Kite, state: State, options: SolverOptions = SolverOptions(), ga
     """
     # Under a transformation of the state the one-pass kernel differentiates faster
     # than the cached parts.
-    traced = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves((state, gamma0)))
+    traced = is_traced(state, gamma0)
     check_inputs(kite, state, options, None if traced else gamma0, concrete=not traced)
     n_c = len(kite.spec.control_names)
     if not traced and n_c and np.shape(state.controls) == (0,):

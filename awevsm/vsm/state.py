@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from awevsm._math import cross3
+from awevsm._tracing import is_traced
 from awevsm.checks import RANGES
 from awevsm.errors import InputError
 
@@ -97,7 +98,7 @@ class State:
         ``vmap``, ``grad``) give traced leaves.
         """
         values = (alpha, beta, airspeed, rho, rates, controls)
-        if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(values)):
+        if is_traced(values):
             return State._create_traced(*values)
         a, b, v, r = (
             _host_leaf(n, x) for n, x in zip(("alpha", "beta", "airspeed", "rho"), values[:4], strict=True)
@@ -142,7 +143,7 @@ class State:
         a vertical wind w) the vector is ``(45, 0, |w|)``.
         """
         # NumPy for concrete input, as in create: eager jnp would dispatch per operation.
-        xp = jnp if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(v_apparent)) else np
+        xp = jnp if is_traced(v_apparent) else np
         v = xp.asarray(v_apparent, dtype=float)
         if v.shape != (3,):
             raise InputError("v_apparent", np.shape(v), "three components (x, y, z) in m/s")
