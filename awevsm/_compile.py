@@ -335,6 +335,20 @@ class Program:
             return
         _save(_store_path(self.name, key, tier), compiled)
 
+    def compile_ahead(self, *args, **static) -> None:
+        """Compile the program the next call with these arguments' signature would use
+        (or load it from the executable store), without calling it: a later call finds
+        it in JAX's caches and only traces. Meant for a background thread (XLA releases
+        the GIL while it compiles) while the caller does other work; counts no call."""
+        if _store is not None and _cpu() and self._from_store(self._key(args, static)) is not None:
+            return
+        f = (
+            self.jitted
+            if not _cpu()
+            else (self._optimised if self._tier_name() == "optimised" else self._quick)
+        )
+        f.lower(*args, **static).compile()
+
     def tier(self) -> str:
         """``"quick"`` or ``"optimised"``: the tier of the next call's program."""
         return self._tier_name()

@@ -25,7 +25,7 @@ from awevsm.design.mass import MassModel, apply_mass_model
 from awevsm.design.power import loyd_power
 from awevsm.design.tether_strength import design_load
 from awevsm.design.variables import Variable, apply_variables
-from awevsm.flight.balance import kinematics, trim_breakdown
+from awevsm.flight.balance import trim_breakdown
 from awevsm.flight.problem import TrimOptions, effective_problem
 from awevsm.vsm.geometry import build_panels, reference_values, surface_slices
 from awevsm.vsm.solve import solve as vsm_solve
@@ -75,17 +75,23 @@ def design_point(kite0, cond0, z, prob: DesignProblem):
     return apply_mass_model(prob.mass_model, kite, kite0), cond
 
 
-def _stability(kite, cond, x, options):
-    """CL_α, Cm_α, Cl_β, Cn_β (stability axes, about the CG) at the trim state x."""
-    kin = kinematics(kite, cond, x, options)
-    st = kin["state"]
+def _aero_with_stability(solver, out: dict):
+    """``aero(kite_cg, state) → Result`` for :func:`~awevsm.flight.balance.trim_breakdown`:
+    the VSM solve, which also puts CL_α, Cm_α, Cl_β, Cn_β (stability axes, about the CG)
+    at that state into ``out``: one solve gives the aerodynamics and, by a 2-tangent
+    ``jax.jacfwd`` in (α, β), the stability derivatives (the design program then holds one
+    VSM solve at the first azimuth, not two)."""
 
-    def coeffs(ab):
-        r = vsm_solve(kin["kite_cg"], dataclasses.replace(st, alpha=ab[0], beta=ab[1]), options.solver)
-        return jnp.stack([r.CL, r.Cm, r.Cl_s, r.Cn_s])
+    def aero(kite_cg, st):
+        def coeffs(ab):
+            r = vsm_solve(kite_cg, dataclasses.replace(st, alpha=ab[0], beta=ab[1]), solver)
+            return jnp.stack([r.CL, r.Cm, r.Cl_s, r.Cn_s]), r
 
-    J = jax.jacfwd(coeffs)(jnp.stack([st.alpha, st.beta]))
-    return dict(CLa=J[0, 0], Cma=J[1, 0], Clb=J[2, 1], Cnb=J[3, 1])
+        J, r = jax.jacfwd(coeffs, has_aux=True)(jnp.stack([st.alpha, st.beta]))
+        out.update(CLa=J[0, 0], Cma=J[1, 0], Clb=J[2, 1], Cnb=J[3, 1])
+        return r
+
+    return aero
 
 
 def tail_volume(kite):
@@ -108,10 +114,15 @@ def design_functions(kite0, cond0, X, z, prob: DesignProblem):
     unknowns ``X`` (n_az, 6) (module docstring)."""
     kite, cond = design_point(kite0, cond0, z, prob)
     opts = prob.options
+    need = {c[0] for c in prob.constraints}
+    st: dict = {}
     P, R, T, alpha, u, breakdowns = [], [], [], [], [], []
     for i, phi in enumerate(prob.azimuths):
         c_eff, o_eff = effective_problem(cond.replace(azimuth=phi), opts)
-        b = trim_breakdown(kite, c_eff, X[i], o_eff)
+        stab = i == 0 and bool(need & {"static_margin", "cn_beta", "cl_beta"})
+        b = trim_breakdown(
+            kite, c_eff, X[i], o_eff, aero=_aero_with_stability(o_eff.solver, st) if stab else None
+        )
         breakdowns.append((c_eff, o_eff, b))
         R.append(b["r"])
         P.append(c_eff.tether.EA * X[i][2] * c_eff.reel_out)
@@ -130,9 +141,7 @@ def design_functions(kite0, cond0, X, z, prob: DesignProblem):
         loyd_bound=loyd_power(cond.rho, ref["area"], aero.CL, aero.CD, cond.wind),
         mass=kite.params["mass"]["mass"], cg=kite.params["mass"]["cg"],
     )  # fmt: skip
-    need = {c[0] for c in prob.constraints}
-    if need & {"static_margin", "cn_beta", "cl_beta"}:
-        st = _stability(kite, c0, X[0], o0)
+    if st:
         aux.update(st, static_margin=-st["Cma"] / st["CLa"])
     if need & {"span", "aspect_ratio"}:
         b_w, S_w = first_span_area(kite)

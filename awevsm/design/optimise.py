@@ -130,6 +130,7 @@ class Design:
     X: np.ndarray  # the last converged trims' unknowns (n_az, 6)
     z_good: np.ndarray
     n_eval: int = 0
+    ahead: object = None  # the design program's compilation in the background (program.compile_ahead)
 
     @property
     def names(self):
@@ -179,6 +180,9 @@ class Design:
         if r is None:
             return None
         X = np.stack([np.asarray(q.x) for q in r])
+        if self.ahead is not None:
+            self.ahead.join()
+            self.ahead = None
         vals, J, R, aux = program.evaluate(
             self.kite, self.conditions, X, np.asarray(z, float), prob=self.prob
         )
@@ -260,7 +264,9 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
         stall_min=tuple(float(x) for x in smin), stall_max=tuple(float(x) for x in smax),
         strength=float(strength), safety_factor=float(safety_factor),
     )  # fmt: skip
-    d = Design(prob, kite, conditions, z0, lo, hi, X=np.full((len(az), 6), np.nan), z_good=None)
+    # The design program compiles while the start is trimmed (its first call waits for it).
+    ahead = program.compile_ahead(kite, conditions, z0, prob)
+    d = Design(prob, kite, conditions, z0, lo, hi, X=np.full((len(az), 6), np.nan), z_good=None, ahead=ahead)
     X = []
     kd, cd = d.point(z0)
     for phi in az:

@@ -7,7 +7,10 @@ With the trims' residual R(X, z) = 0 (one 6-block per azimuth, solved on the hos
     df/dz = ∂f/∂z − Σ_i ∂f/∂X_i (∂R_i/∂X_i)⁻¹ ∂R_i/∂z,
 
 all partial derivatives by one ``jax.jacfwd`` through the VSM (6 n_az + n_z tangents; the
-stability derivatives inside are a nested ``jax.jacfwd``), the 6×6 blocks by LU. The
+stability derivatives are a nested 2-tangent ``jax.jacfwd`` of the first azimuth's own VSM
+solve, so that azimuth's aerodynamics and their (α, β) derivatives come from one solve), the
+6×6 blocks by LU. :func:`compile_ahead` compiles the program in a background thread while
+the start is trimmed. The
 program is ``jax.jit``-compiled with the :class:`~awevsm.design.functions.DesignProblem`
 static: a new design of the same structure (other values of the variables, the bounds,
 the starting point's numbers) reuses it; :func:`compiled_count` says how many exist.
@@ -15,13 +18,16 @@ the starting point's numbers) reuses it; :func:`compiled_count` says how many ex
 
 from __future__ import annotations
 
+import threading
+
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from awevsm import _compile
 from awevsm.design.functions import DesignProblem, design_functions, design_point
 
-__all__ = ["evaluate", "design_kite", "compiled_count"]
+__all__ = ["evaluate", "design_kite", "compiled_count", "compile_ahead"]
 
 
 def _evaluate_impl(kite0, cond0, X, z, prob: DesignProblem):
@@ -57,6 +63,26 @@ def _evaluate_impl(kite0, cond0, X, z, prob: DesignProblem):
 #: a first call served by a compilation cache would otherwise set a low tier-up threshold
 #: and recompile in the middle of a search.
 evaluate = _compile.Program(_evaluate_impl, ("prob",), quick_only=True, name="awevsm.design")
+
+
+def compile_ahead(kite0, cond0, z, prob: DesignProblem) -> threading.Thread:
+    """Start compiling :data:`evaluate` for this design structure in a background thread
+    (XLA releases the GIL while it compiles), so that it overlaps the host work before the
+    first evaluation (the starting trims and their programs' compilations); join the
+    thread before the first call. A failure there is ignored: the call then compiles (and
+    raises) as it would have."""
+    X = np.full((len(prob.azimuths), 6), np.nan)
+    z = np.asarray(z, dtype=float)
+
+    def run():
+        try:
+            evaluate.compile_ahead(kite0, cond0, X, z, prob=prob)
+        except Exception:  # noqa: BLE001 - the first call reports it
+            pass
+
+    t = threading.Thread(target=run, name="awevsm.design.compile_ahead", daemon=True)
+    t.start()
+    return t
 
 
 def _design_kite_impl(kite0, cond0, z, prob: DesignProblem):
