@@ -102,6 +102,36 @@ def test_kite_file_written_back_loads_with_the_design(megawes):
     assert back.spec.trim_pitch == pytest.approx(float(cd.pitch))
 
 
+def test_geometric_constraint_quantities_by_hand(megawes):
+    from awevsm.design.functions import first_span_area, tail_volume
+
+    # A rectangular wing, 10 m x 1 m: span 10, area 10, aspect ratio 10, exactly.
+    b, S = first_span_area(awevsm.load_kite("rectangular-ar10"))
+    assert float(b) == pytest.approx(10.0, rel=1e-13) and float(b**2 / S) == pytest.approx(10.0, rel=1e-13)
+    # megawes: the half wing's sections (y = 0, 4.65, 21.235 m) give the span 2 y_tip; its
+    # area is the trapezoids' integral to the panels' discretisation (each panel's chord
+    # at its station, not at its middle: 5e-4 here).
+    w = megawes.params["wing"]
+    le, c, th = (np.asarray(w[q]) for q in ("leading_edge", "chord", "twist"))
+    b, S = first_span_area(megawes)
+    assert float(b) == pytest.approx(2 * le[-1, 1], rel=1e-13)
+    dy = np.diff(le[:, 1])
+    S_hand = 2 * np.sum(dy * (c[:-1] + c[1:]) / 2)
+    assert float(S) == pytest.approx(S_hand, rel=1e-3)
+    # Tail volume S_t l_t / (S_ref c_ref): the HT is a 7.6 m x 2.8 m rectangle at x = 12 m
+    # (its aerodynamic centre at its quarter chord, pitched by its incidence); the wing's
+    # quarter-chord line (LE + c cos(twist)/4, sections linear in y) averaged over its area.
+    ht = megawes.params["ht"]
+    S_t = float(ht["span"]) * float(ht["root_chord"])
+    x_t = float(ht["origin"][0]) + 0.25 * float(ht["root_chord"]) * np.cos(float(ht["incidence"]))
+    y = np.linspace(0.0, le[-1, 1], 400001)
+    cy, xy, ty = (np.interp(y, le[:, 1], q) for q in (c, le[:, 0], th))
+    x_w = np.trapezoid(cy * (xy + 0.25 * cy * np.cos(ty)), y) / np.trapezoid(cy, y)
+    ref = megawes.reference
+    tv_hand = S_t * (x_t - x_w) / (float(ref["area"]) * float(ref["chord"]))
+    assert float(tail_volume(megawes)) == pytest.approx(tv_hand, rel=1e-5)  # the wing's discrete centroid
+
+
 @pytest.mark.parametrize(
     "kw, field",
     [
@@ -288,3 +318,33 @@ def test_failed_trims_are_backtracked_and_recorded(megawes, monkeypatch):
     assert 3.0 < r.variables["reel_out"] <= 3.8
     assert r.objective > r.objective_start
     assert all(t.converged for t in r.trims)
+
+
+@pytest.mark.slow
+def test_aspect_ratio_bound_binds_at_the_optimum(megawes):
+    # The span alone: more span, more power (to its upper bound without this constraint).
+    # At fixed chords the area scales with the span (every panel's width by b/b0), so
+    # A = b²/S = A0 b/b0: the bound A ≤ 1.1 A0 holds the span at 1.1 b0 exactly.
+    c = awevsm.TrimConditions.create(megawes, wind=WIND, reel_out=WIND / 3)
+    from awevsm.design.functions import first_span_area
+
+    b0, S0 = (float(q) for q in first_span_area(megawes))
+    A0 = b0**2 / S0
+    bound = 1.1 * A0
+    r = optimise(
+        megawes, c, variables=["wing.span"], constraints=["tension<=design", f"aspect_ratio<={bound}"]
+    )
+    assert r.status.converged, r.status
+    q = r.constraints["aspect_ratio"]
+    assert q["active"] and q["multiplier"] > 0 and not r.constraints["tension"]["active"]
+    assert q["value"] == pytest.approx(bound, rel=1e-9)
+    b = r.variables["wing.span"]
+    assert b == pytest.approx(1.1 * b0, rel=1e-9)
+    assert float(np.asarray(r.kite.params["wing"]["leading_edge"])[-1, 1]) * 2 == pytest.approx(b, rel=1e-12)
+    assert r.kkt["stationarity"] <= 1e-6 and r.kkt["feasibility"] <= 1e-6 and r.kkt["complementarity"] <= 1e-6
+    # The multiplier is the power's price of the bound: dP*/dA = dP/db · db/dA = dP/db · b0/A0,
+    # dP/db by central differences of re-solved trims at the optimum.
+    d = setup(megawes, c, ["wing.span"], ["tension<=design", f"aspect_ratio<={bound}"])
+    h = 1e-4 * b
+    fd = (d.evaluate(np.array([b + h]))[0][0] - d.evaluate(np.array([b - h]))[0][0]) / (2 * h)
+    assert q["per_unit"] == pytest.approx(fd * b0 / A0, rel=1e-5)
