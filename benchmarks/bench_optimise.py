@@ -39,19 +39,102 @@ CONSTRAINTS = ["tension<=design", "stall>=2", "controls<=1", "static_margin>=0.0
 W = 12.0
 
 
+def _study_bounds(kite):
+    span0 = float(np.asarray(kite.params["wing"]["leading_edge"])[-1, 1] * 2)
+    chord0 = float(np.asarray(kite.params["wing"]["chord"])[0])
+    return {
+        "wing.span": (0.7 * span0, 1.6 * span0),
+        "wing.chord": (0.7 * chord0, 1.6 * chord0),
+    }  # as notebook 06
+
+
+def _phases(constraints):
+    """In this (fresh) process: the study's first call with its phases (setup: the start's
+    trims and their programs; the wait for the design program's background compilation;
+    the search), then the same study again; printed as one JSON line."""
+    import json
+    import threading
+
+    from awevsm.design import optimise as _opt_mod  # noqa: F401
+
+    O = sys.modules["awevsm.design.optimise"]
+    ph = {"join": 0.0}
+    setup_ = O.setup
+
+    def timed_setup(*args, **kw):
+        t = time.perf_counter()
+        out = setup_(*args, **kw)
+        ph["setup"] = time.perf_counter() - t
+        return out
+
+    join_ = threading.Thread.join
+
+    def timed_join(self, *args, **kw):
+        t = time.perf_counter()
+        join_(self, *args, **kw)
+        ph["join"] += time.perf_counter() - t
+
+    O.setup, threading.Thread.join = timed_setup, timed_join
+    kite = awevsm.load_kite("megawes")
+    cond = awevsm.TrimConditions.create(kite, wind=W, reel_out=W / 3)
+    t0 = time.perf_counter()
+    r = optimise(kite, cond, variables=VARIABLES, constraints=constraints, bounds=_study_bounds(kite))
+    first = time.perf_counter() - t0
+    O.setup, threading.Thread.join = setup_, join_
+    t0 = time.perf_counter()
+    r2 = optimise(kite, cond, variables=VARIABLES, constraints=constraints, bounds=_study_bounds(kite))
+    again = time.perf_counter() - t0
+    print(json.dumps(dict(first=first, again=again, setup=ph.get("setup"), join=ph["join"],
+                          evaluations=[r.evaluations, r2.evaluations], iterations=[r.status.iterations, r2.status.iterations],
+                          reason=r.status.reason, objective=r.objective,
+                          constraints={k: v["value"] for k, v in r.constraints.items()})))  # fmt: skip
+
+
+def _anatomy(constraint_sets):
+    """Trace (lower) and XLA compile times of the design program, in the quick tier, for
+    each constraint set (a fresh function object each, so nothing is shared), and its
+    StableHLO size."""
+    import jax
+
+    from awevsm import _compile
+
+    kite = awevsm.load_kite("megawes")
+    cond = awevsm.TrimConditions.create(kite, wind=W, reel_out=W / 3)
+    out = []
+    for name, cons in constraint_sets:
+        d = setup(kite, cond, VARIABLES, cons, bounds=_study_bounds(kite))
+        if d.ahead is not None:
+            d.ahead.join()
+
+        def impl(*args, prob):
+            return program._evaluate_impl(*args, prob)
+
+        f = jax.jit(impl, static_argnames=("prob",), compiler_options=_compile.QUICK)
+        t0 = time.perf_counter()
+        low = f.lower(kite, cond, d.X, d.z0, d.weights, prob=d.prob)
+        t_low = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        low.compile()
+        out.append((name, t_low, time.perf_counter() - t0, len(low.as_text()) / 1e6))
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--reps", type=int, default=10)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--phases", default=None, help=argparse.SUPPRESS)  # internal: a fresh process's study
     a = ap.parse_args()
+    if a.phases is not None:
+        _phases(a.phases.split(";"))
+        return
+    import json
+
+    load = os.getloadavg()
     kite = awevsm.load_kite("megawes")
     cond = awevsm.TrimConditions.create(kite, wind=W, reel_out=W / 3)
-    span0 = float(np.asarray(kite.params["wing"]["leading_edge"])[-1, 1] * 2)
-    chord0 = float(np.asarray(kite.params["wing"]["chord"])[0])
-    bounds = {
-        "wing.span": (0.7 * span0, 1.6 * span0),
-        "wing.chord": (0.7 * chord0, 1.6 * chord0),
-    }  # as notebook 06
+    bounds = _study_bounds(kite)
+    span0, chord0 = bounds["wing.span"][0] / 0.7, bounds["wing.chord"][0] / 0.7
 
     t0 = time.perf_counter()
     r = optimise(kite, cond, variables=VARIABLES, constraints=CONSTRAINTS, bounds=bounds)
@@ -75,7 +158,7 @@ def main():
         t_trim.append(time.perf_counter() - t0)
         Xi = np.asarray(tr.x)[None]
         t0 = time.perf_counter()
-        out = program.evaluate(kite, cond, Xi, zi, prob=d.prob)
+        out = program.evaluate(kite, cond, Xi, zi, d.weights, prob=d.prob)
         np.asarray(out[1])
         t_eval.append(time.perf_counter() - t0)
     te, tt = np.median(t_eval), np.median(t_trim)
@@ -93,10 +176,28 @@ def main():
             t0 = time.perf_counter()
             p = subprocess.run(cmd, capture_output=True, text=True, env=env)
             cli.append((time.perf_counter() - t0, p.returncode))
+    # Fresh processes: the study's first call in phases, without and with the closed loop.
+    fresh = {}
+    for key, cons in (("study", CONSTRAINTS), ("closed", CONSTRAINTS + ["closed_loop<=0"])):
+        p = subprocess.run(
+            [sys.executable, __file__, "--phases", ";".join(cons)], capture_output=True, text=True
+        )
+        try:
+            fresh[key] = json.loads(p.stdout.strip().splitlines()[-1])
+        except (IndexError, ValueError):
+            fresh[key] = {"error": (p.stderr or p.stdout)[-300:]}
+    anatomy = _anatomy([
+        ("the study's constraints", CONSTRAINTS),
+        ("without the stability rows", CONSTRAINTS[:3]),
+        ("the study's and closed_loop<=0", CONSTRAINTS + ["closed_loop<=0"]),
+    ])  # fmt: skip
+    load_end = os.getloadavg()
     lines = [
         "# Design optimisation timings (benchmarks/bench_optimise.py)",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, {platform.system()}; jax {__import__('jax').__version__}; "
+        f"Machine: {platform.processor() or platform.machine()}, {platform.system()}, {os.cpu_count()} cores shared "
+        f"with other jobs (load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} at the start, "
+        f"{load_end[0]:.2f} / {load_end[1]:.2f} / {load_end[2]:.2f} at the end); jax {__import__('jax').__version__}; "
         f"compile policy {awevsm.compile_policy()}; megawes at {W:g} m/s, {len(VARIABLES)} variables, "
         f"constraints {', '.join(CONSTRAINTS)}.",
         "",
@@ -113,7 +214,32 @@ def main():
         f"| power start → optimum | {r.objective_start / 1e6:.3f} → {r.objective / 1e6:.3f} MW (Loyd {r.loyd_bound / 1e6:.3f}) | |",
         f"| status | {r.status.reason}, KKT stationarity {r.kkt['stationarity']:.1e} | |",
         "",
+        "The study's first call in a fresh process, in phases (`--phases`: setup = the start's trims, the stall",
+        "angles and the designed-kite program with their first compilations; wait = the time the first evaluation",
+        "waited for the design program's compilation in its background thread, which started with the setup):",
+        "",
+        "| constraints | first call | setup | wait | the same study again | evaluations (first, again) | status |",
+        "|---|---:|---:|---:|---:|---:|---|",
     ]
+    for key, label in (("study", "the study's"), ("closed", "the study's and `closed_loop<=0`")):
+        f = fresh[key]
+        if "error" in f:
+            lines.append(f"| {label} | failed: {f['error']!r} | | | | | |")
+            continue
+        lines.append(
+            f"| {label} | {f['first']:.1f} s | {f['setup']:.1f} s | {f['join']:.1f} s | {f['again']:.1f} s | "
+            f"{f['evaluations'][0]}, {f['evaluations'][1]} | {f['reason']}; P {f['objective'] / 1e6:.3f} MW |"
+        )
+    lines += [
+        "",
+        "The design program alone (quick tier, a fresh function object each: nothing shared but the trims'",
+        "programs), its trace (`jit(...).lower`) and its XLA compilation:",
+        "",
+        "| design program | trace | compile | StableHLO |",
+        "|---|---:|---:|---:|",
+    ]
+    lines += [f"| {n} | {tl:.1f} s | {tc:.1f} s | {mb:.2f} MB |" for n, tl, tc, mb in anatomy]
+    lines.append("")
     text = "\n".join(lines)
     print(text)
     if a.out:

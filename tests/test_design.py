@@ -348,3 +348,50 @@ def test_aspect_ratio_bound_binds_at_the_optimum(megawes):
     h = 1e-4 * b
     fd = (d.evaluate(np.array([b + h]))[0][0] - d.evaluate(np.array([b - h]))[0][0]) / (2 * h)
     assert q["per_unit"] == pytest.approx(fd * b0 / A0, rel=1e-5)
+
+
+@pytest.mark.slow
+def test_closed_loop_constraint_gradient_and_binding_optimum(megawes):
+    # closed_loop: the LQR closed loop's largest real part at the design's v_r = 0 trim
+    # (the Riccati solution by SciPy with its implicit-function derivative, the eigenvalues
+    # by LAPACK). The pitch alone: the power peaks near 0.2° (closed loop about −0.146 /s
+    # there), and between the set-points −1.7° and 1.1° the closed loop's largest real part
+    # (one real mode) falls smoothly with the pitch (about −0.138 to −0.154 /s), so a bound
+    # of −0.150 /s holds the pitch above the free optimum, near 0.6°. (Outside that range
+    # megawes' linear model jumps: at 1.115°, ∂u̇/∂θ of A by 24.5 m/s² per rad between
+    # 0.01° steps, and so does the closed loop, from −0.154 to −0.175 /s.)
+    from awevsm.design.stability import closed_loop_abscissa
+    from awevsm.flight.control import lqr
+    from awevsm.flight.dynamics import linear_stability
+
+    c = awevsm.TrimConditions.create(megawes, wind=WIND, reel_out=4.0)
+    cons = ["tension<=design", "closed_loop<=-0.15"]
+    d = setup(megawes, c, ["pitch"], cons, mass=None)
+    vals, J, aux, _ = d.evaluate(d.z0)
+    # Its value against awevsm.lqr with the same weights on the same linear model.
+    kd, cd = d.point(d.z0)
+    c_lin = cd.replace(reel_out=0.0)
+    t_lin = awevsm.trim(kd, c_lin, guess=d.X[-1])
+    model = linear_stability(kd, c_lin, t_lin)
+    n = len(model.states)
+    Q, R = np.diag(d.weights[:n]), np.diag(d.weights[n:])
+    ref = float(np.max(np.real(lqr(model, Q, R).closed_loop.eigenvalues)))
+    assert float(aux["closed_loop"]) == pytest.approx(ref, rel=1e-9)
+    assert float(closed_loop_abscissa(model.A, model.B, Q, R)) == pytest.approx(ref, rel=1e-12)
+    # Its gradient through both trims (the reel-out one and the v_r = 0 one) against central
+    # differences of re-solved trims.
+    fd = _central(d, d.z0, 0, 2e-5 * (d.hi[0] - d.lo[0]))
+    scale = np.maximum(np.abs(J).max(axis=1), 1e-300)
+    assert (np.abs(fd - J[:, 0]) / scale).max() <= 1e-6
+    # The search with the bound active.
+    r = optimise(megawes, c, variables=["pitch"], constraints=cons, mass=None)
+    assert r.status.converged, r.status
+    q = r.constraints["closed_loop"]
+    assert q["active"] and q["multiplier"] > 0
+    assert q["value"] == pytest.approx(-0.15, abs=1e-7)
+    assert r.kkt["stationarity"] <= 1e-6 and r.kkt["feasibility"] <= 1e-6 and r.kkt["complementarity"] <= 1e-6
+    # Active, not merely touching: past the power's peak, the power falls with the pitch
+    # there, and the bound keeps the pitch from coming back (the closed loop rises).
+    v_opt, J_opt, _, _ = d.evaluate(np.array([r.variables["pitch"]]))
+    assert J_opt[0, 0] < 0 and J_opt[2, 0] < 0  # dP/dθ < 0, d(closed loop)/dθ < 0
+    assert r.variables["pitch"] > r.start["pitch"]

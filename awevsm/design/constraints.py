@@ -23,11 +23,16 @@ name                sense  default bound       quantity [unit] (scale s)
 ``aspect_ratio``    <=     1.3 × start         its aspect ratio b²/S (s = the bound)
 ``tail_volume``     >=     0.8 × start         S_t l_t/(S c_ref) of the second surface, l_t between the
                                                surfaces' area centroids of the aerodynamic centres (s = b)
+``closed_loop``     <=     0                   the LQR closed loop's largest real part [1/s] at the design's
+                                               trim with v_r = 0 (:mod:`awevsm.design.stability`;
+                                               s = 0.1 /s); opt-in: it adds a trim and a second-order
+                                               linearisation through the VSM to the design program
 ==================  =====  ==================  ==========================================================
 
 The stability derivatives are those of the trim's state at the first azimuth (the VSM about
-the CG, the rates of the circle). The dynamic stability (the LQR closed loop) is checked
-at the optimum, not in the search: :func:`awevsm.design.stability.closed_loop_check`.
+the CG, the rates of the circle). ``closed_loop`` is the dynamic stability with the flight
+dynamics' LQR (Bryson's weights of the starting design, held fixed in the search);
+:func:`awevsm.design.stability.closed_loop_check` repeats the check at an optimum.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ CONSTRAINTS = {
     "span": ("<=", None, None),
     "aspect_ratio": ("<=", None, None),
     "tail_volume": (">=", None, None),
+    "closed_loop": ("<=", 0.0, 0.1),
 }
 
 #: The constraints :func:`awevsm.optimise` applies unless told otherwise.

@@ -23,14 +23,16 @@ import jax.numpy as jnp
 
 from awevsm.design.mass import MassModel, apply_mass_model
 from awevsm.design.power import loyd_power
+from awevsm.design.stability import closed_loop_abscissa
 from awevsm.design.tether_strength import design_load
 from awevsm.design.variables import Variable, apply_variables
 from awevsm.flight.balance import trim_breakdown
+from awevsm.flight.dynamics import linearise_through_vsm
 from awevsm.flight.problem import TrimOptions, effective_problem
 from awevsm.vsm.geometry import build_panels, reference_values, surface_slices
 from awevsm.vsm.solve import solve as vsm_solve
 
-__all__ = ["DesignProblem", "design_point", "design_functions"]
+__all__ = ["DesignProblem", "design_point", "design_functions", "linear_conditions"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,11 +63,27 @@ class DesignProblem:
     safety_factor: float
 
     @property
+    def closed_loop(self) -> bool:
+        """Whether the design carries the closed-loop constraint: its trims are then the
+        azimuths' and one more, at v_r = 0 (the last block of X)."""
+        return any(c[0] == "closed_loop" for c in self.constraints)
+
+    @property
+    def n_blocks(self) -> int:
+        """The trims of the design: one per azimuth, and the v_r = 0 trim of ``closed_loop``."""
+        return len(self.azimuths) + int(self.closed_loop)
+
+    @property
     def n_rows(self) -> dict:
         """The number of rows of each constraint."""
         n_az, n_p = len(self.azimuths), len(self.stall_max)
         rows = {"tension": n_az, "stall": 2 * n_p * n_az, "controls": 6 * n_az}
         return {c[0]: rows.get(c[0], 1) for c in self.constraints}
+
+
+def linear_conditions(cond, prob: DesignProblem):
+    """The conditions of the closed-loop constraint's trim: the first azimuth, v_r = 0."""
+    return cond.replace(azimuth=prob.azimuths[0], reel_out=0.0)
 
 
 def design_point(kite0, cond0, z, prob: DesignProblem):
@@ -109,9 +127,11 @@ def first_span_area(kite):
     return jnp.sum(panels.width[s]), jnp.sum(panels.chord[s] * panels.width[s])
 
 
-def design_functions(kite0, cond0, X, z, prob: DesignProblem):
-    """``(power [W], g (rows ≤ 0), R (6 n_az), aux)`` of the design ``z`` at the
-    unknowns ``X`` (n_az, 6) (module docstring)."""
+def design_functions(kite0, cond0, X, z, prob: DesignProblem, weights=None):
+    """``(power [W], g (rows ≤ 0), R (6 n_blocks), aux)`` of the design ``z`` at the
+    unknowns ``X`` (n_blocks, 6) (module docstring); ``weights``: the diagonals of the
+    closed loop's LQR weights Q (12) and R (the controls), concatenated
+    (:func:`~awevsm.design.stability.lqr_weights`), with ``closed_loop`` only."""
     kite, cond = design_point(kite0, cond0, z, prob)
     opts = prob.options
     need = {c[0] for c in prob.constraints}
@@ -143,6 +163,13 @@ def design_functions(kite0, cond0, X, z, prob: DesignProblem):
     )  # fmt: skip
     if st:
         aux.update(st, static_margin=-st["Cma"] / st["CLa"])
+    if prob.closed_loop:
+        c_lin, o_lin = effective_problem(linear_conditions(cond, prob), opts)
+        x_lin = X[len(prob.azimuths)]
+        R.append(trim_breakdown(kite, c_lin, x_lin, o_lin)["r"])
+        A, B, _ = linearise_through_vsm(kite, c_lin, o_lin, x_lin)
+        n_s = A.shape[0]
+        aux["closed_loop"] = closed_loop_abscissa(A, B, jnp.diag(weights[:n_s]), jnp.diag(weights[n_s:]))
     if need & {"span", "aspect_ratio"}:
         b_w, S_w = first_span_area(kite)
         aux.update(span=b_w, aspect_ratio=b_w**2 / S_w)

@@ -36,8 +36,9 @@ import numpy as np
 from awevsm.design import program
 from awevsm.design.constraints import CONSTRAINTS, DEFAULT_CONSTRAINTS, parse_constraints
 from awevsm.design.controls import control_limits as _control_limits
-from awevsm.design.functions import DesignProblem
+from awevsm.design.functions import DesignProblem, linear_conditions
 from awevsm.design.mass import MassModel, mass_model
+from awevsm.design.stability import lqr_weights
 from awevsm.design.stall import stall_angles
 from awevsm.design.tether_strength import SAFETY_FACTOR, ULTIMATE_STRENGTH
 from awevsm.design.variables import default_bounds, parse_variables, variable_value
@@ -131,6 +132,7 @@ class Design:
     z_good: np.ndarray
     n_eval: int = 0
     ahead: object = None  # the design program's compilation in the background (program.compile_ahead)
+    weights: np.ndarray = None  # the closed loop's LQR weights (diagonals of Q and R), else empty
 
     @property
     def names(self):
@@ -146,8 +148,11 @@ class Design:
         X = self.X if X is None else X
         kite, cond = self.point(z)
         out = []
-        for i, phi in enumerate(self.prob.azimuths):
-            r = trim(kite, cond.replace(azimuth=phi), self.prob.options, guess=X[i])
+        conds = [cond.replace(azimuth=phi) for phi in self.prob.azimuths]
+        if self.prob.closed_loop:
+            conds.append(linear_conditions(cond, self.prob))
+        for i, c in enumerate(conds):
+            r = trim(kite, c, self.prob.options, guess=X[i])
             if not bool(r.converged):
                 return None
             out.append(r)
@@ -184,8 +189,10 @@ class Design:
             self.ahead.join()
             self.ahead = None
         vals, J, R, aux = program.evaluate(
-            self.kite, self.conditions, X, np.asarray(z, float), prob=self.prob
+            self.kite, self.conditions, X, np.asarray(z, float), self.weights, prob=self.prob
         )
+        if not (np.all(np.isfinite(vals)) and np.all(np.isfinite(J))):
+            return None  # e.g. a Riccati equation without a stabilising solution
         self.X, self.z_good = X, np.asarray(z, float).copy()
         return np.asarray(vals), np.asarray(J), aux, r
 
@@ -265,8 +272,10 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
         strength=float(strength), safety_factor=float(safety_factor),
     )  # fmt: skip
     # The design program compiles while the start is trimmed (its first call waits for it).
-    ahead = program.compile_ahead(kite, conditions, z0, prob)
-    d = Design(prob, kite, conditions, z0, lo, hi, X=np.full((len(az), 6), np.nan), z_good=None, ahead=ahead)
+    n_w = 12 + len(kite.controls) if prob.closed_loop else 0
+    ahead = program.compile_ahead(kite, conditions, z0, n_w, prob)
+    d = Design(prob, kite, conditions, z0, lo, hi, X=np.full((prob.n_blocks, 6), np.nan), z_good=None,
+               ahead=ahead, weights=np.zeros(0))  # fmt: skip
     X = []
     kd, cd = d.point(z0)
     for phi in az:
@@ -279,6 +288,19 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
                 f"a starting design that trims (the trim at azimuth {phi:.3f} rad did not converge: {r.status.reason_name})",
             )
         X.append(np.asarray(r.x))
+    if prob.closed_loop:
+        c_lin = linear_conditions(cd, prob)
+        r = trim(kd, c_lin, options, guess=X[0])
+        if not bool(r.converged):
+            r = trim(kd, c_lin, options)
+        if not bool(r.converged):
+            raise InputError(
+                "constraint closed_loop", kite.name,
+                f"a starting design that trims with v_r = 0 (its trim did not converge: {r.status.reason_name})",
+            )  # fmt: skip
+        X.append(np.asarray(r.x))
+        q, rr = lqr_weights(kd, c_lin, r, options)
+        d.weights = np.concatenate([q, rr])
     d.X = np.stack(X)
     return d
 
@@ -472,7 +494,7 @@ def optimise(
     return DesignResult(
         variables=dict(zip(names, z.tolist(), strict=True)), start=dict(zip(names, d.z0.tolist(), strict=True)),
         bounds={n: (float(a), float(b)) for n, a, b in zip(names, d.lo, d.hi, strict=True)},
-        kite=kd, conditions=cd, trims=tuple(trims), objective=float(vals[0]), objective_start=P0,
+        kite=kd, conditions=cd, trims=tuple(trims[: len(d.prob.azimuths)]), objective=float(vals[0]), objective_start=P0,
         loyd_bound=float(aux["loyd_bound"]), constraints=report, bound_multipliers=bm,
         status=DesignStatus(ok, nit, reason), kkt=kkt, history=history, evaluations=d.n_eval,
         seconds=time.perf_counter() - t0, compiled=program.compiled_count(),

@@ -30,22 +30,23 @@ from awevsm.design.functions import DesignProblem, design_functions, design_poin
 __all__ = ["evaluate", "design_kite", "compiled_count", "compile_ahead"]
 
 
-def _evaluate_impl(kite0, cond0, X, z, prob: DesignProblem):
-    """``(values, jacobian, residual, aux)``: ``values`` = (power [W], g rows...) at the
+def _evaluate_impl(kite0, cond0, X, z, weights, prob: DesignProblem):
+    """``(values, jacobian, residual, aux)`` (``weights``: the closed loop's LQR weights,
+    :func:`~awevsm.design.functions.design_functions`; empty without it): ``values`` = (power [W], g rows...) at the
     trims' exact roots (to second order in their residual),
     ``jacobian`` their total derivative (m, n_z) in z (physical units), ``residual`` the
     stacked trim residual at X (zero at the trims), ``aux`` as the design functions'."""
-    n_az = len(prob.azimuths)
+    n_b = X.shape[0]  # the trims: one per azimuth (and the closed loop's v_r = 0)
 
     def F(X, z):
-        power, g, R, aux = design_functions(kite0, cond0, X, z, prob)
+        power, g, R, aux = design_functions(kite0, cond0, X, z, prob, weights)
         return jnp.concatenate([power[None], g, R]), (power, g, R, aux)
 
     (JX, Jz), (power, g, R, aux) = jax.jacfwd(F, argnums=(0, 1), has_aux=True)(X, z)
     m = 1 + g.shape[0]
     total = Jz[:m]
     values = jnp.concatenate([power[None], g])
-    for i in range(n_az):
+    for i in range(n_b):
         rows = slice(m + 6 * i, m + 6 * i + 6)
         lu = jax.scipy.linalg.lu_factor(JX[rows, i, :])
         total = total - JX[:m, i, :] @ jax.scipy.linalg.lu_solve(lu, Jz[rows])
@@ -65,18 +66,18 @@ def _evaluate_impl(kite0, cond0, X, z, prob: DesignProblem):
 evaluate = _compile.Program(_evaluate_impl, ("prob",), quick_only=True, name="awevsm.design")
 
 
-def compile_ahead(kite0, cond0, z, prob: DesignProblem) -> threading.Thread:
+def compile_ahead(kite0, cond0, z, n_weights: int, prob: DesignProblem) -> threading.Thread:
     """Start compiling :data:`evaluate` for this design structure in a background thread
     (XLA releases the GIL while it compiles), so that it overlaps the host work before the
     first evaluation (the starting trims and their programs' compilations); join the
     thread before the first call. A failure there is ignored: the call then compiles (and
     raises) as it would have."""
-    X = np.full((len(prob.azimuths), 6), np.nan)
+    X = np.full((prob.n_blocks, 6), np.nan)
     z = np.asarray(z, dtype=float)
 
     def run():
         try:
-            evaluate.compile_ahead(kite0, cond0, X, z, prob=prob)
+            evaluate.compile_ahead(kite0, cond0, X, z, np.full(n_weights, np.nan), prob=prob)
         except Exception:  # noqa: BLE001 - the first call reports it
             pass
 
