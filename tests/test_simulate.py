@@ -592,3 +592,34 @@ def test_free_flight_phugoid_in_time_matches_avl():
     assert abs(sigma / lin.real - 1) < 0.01 and abs(omega / abs(lin.imag) - 1) < 0.01
     tol = TOLERANCES["phugoid"]
     assert abs(sigma / avl.real - 1) < tol and abs(omega / abs(avl.imag) - 1) < tol
+
+
+@pytest.mark.slow
+def test_refreshed_chord_preconditioner_is_the_inverse_jacobian_and_keeps_the_run(coarse_circle):
+    """Away from the start (another wind), the chord solve's refreshed J⁻¹ is the exact
+    inverse of the Γ residual's Jacobian (against jax.jacfwd of the residual), the run
+    with it is the run without it (the roots are the same to the tolerance), and it
+    needs fewer chord steps per evaluation and never Newton."""
+    from awevsm.simulation.model import chord_preconditioner, flight_state
+    from awevsm.vsm.circulation import residual
+    from awevsm.vsm.problem import point_problem, problem_static
+
+    kite, cond, opts, tr = coarse_circle
+    cfg, P, y0, c0, _ = setup(kite, tr, conditions=cond, trim_options=opts)
+    P13 = dict(P, wind=dict(P["wind"], W=13.0))
+    run = jax.jit(run_program, static_argnames=("cfg", "n_save", "every"))
+    outs = {r: run(dataclasses.replace(cfg, refresh=r), P13, y0, c0, 0.1, 31, 1) for r in (0, 4)}
+    a, b = outs[0], outs[4]
+    assert int(a["code"][-1]) == 0 and int(b["code"][-1]) == 0
+    assert np.max(np.abs(np.asarray(a["y"]) - np.asarray(b["y"]))[:, :3]) < 1e-7 * float(tr.x[1])
+    ia, ib = (np.asarray(o["diag"]["gamma_status"])[1:, 2] for o in (a, b))
+    assert ib.mean() < ia.mean()
+    assert np.all(np.asarray(b["diag"]["gamma_status"])[:, 0] > 0.5)
+    # The refreshed inverse at the run's last state.
+    y, g = b["final_y"], b["gamma"][-1]
+    j_inv = np.asarray(chord_preconditioner(cfg, P13, b["final_t"], y, g))
+    st, _, _ = flight_state(cfg, P13, b["final_t"], y)
+    sysm = P["geometry"]
+    pr = point_problem(P["kite"], st, sysm.panels, sysm.ref, sysm.cp, sysm.aic)
+    J = np.asarray(jax.jacfwd(lambda x: residual(problem_static(P["kite"], cfg.solver), x, pr))(g))
+    assert np.max(np.abs(j_inv @ J - np.eye(J.shape[0]))) < 1e-10

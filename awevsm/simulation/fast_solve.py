@@ -4,10 +4,14 @@ With the trailing legs along body x (``SolverOptions(wake="body")``) nothing of 
 induction depends on the flight state, so :func:`awevsm.freeze` builds the vortex
 system and the inverse Γ Jacobian ``J_ref⁻¹`` once, at the start. Each evaluation then
 takes a fixed number of chord steps ``Γ ← Γ − J_ref⁻¹ F(Γ)`` from the previous
-evaluation's Γ (no factorisation, no loop: each step is one residual and one
-matrix–vector product), checks the residual, and runs the damped Newton method of
-:mod:`awevsm.vsm.circulation` only where the chord steps did not reach the tolerance
-(a loop of zero or one trip, which also holds under ``vmap``).
+evaluation's Γ (no factorisation: each step is one residual and one matrix–vector
+product), checks the residual, takes up to :data:`EXTRA_STEPS` more chord steps where
+it is above the tolerance, and runs the damped Newton method of
+:mod:`awevsm.vsm.circulation` only where they did not reach it either (a loop of zero
+or one trip, which also holds under ``vmap``). Newton at an evaluation costs a
+factorisation; under ``vmap`` one item that needs it makes the whole batch pay for it,
+so the extra chord steps are what keeps a batch of runs that start away from the
+reference state (other winds) off Newton.
 
 The root is differentiated by the solve's implicit rule, ``dΓ = −J⁻¹ ∂F/∂θ·dθ`` with
 the exact Jacobian at the root: neither the warm start nor ``J_ref⁻¹`` is
@@ -25,6 +29,7 @@ from awevsm._implicit import jvp_nonzero
 from awevsm.status import Status
 from awevsm.vsm.circulation import (
     control_point_velocity,
+    jacobian,
     jacobian_from_grad,
     newton,
     polar_target,
@@ -35,7 +40,10 @@ from awevsm.vsm.linalg import lu_factor, lu_solve
 from awevsm.vsm.loads import loads_from_gamma
 from awevsm.vsm.problem import point_problem, problem_static
 
-__all__ = ["chord_solve"]
+__all__ = ["chord_solve", "inverse_jacobian", "EXTRA_STEPS"]
+
+#: Chord steps allowed after the fixed ones before Newton takes over.
+EXTRA_STEPS = 6
 
 
 @partial(jax.custom_jvp, nondiff_argnums=(0, 1))
@@ -49,14 +57,35 @@ def _chord_root(static, n_iter, problem, gamma0, j_inv):
         U = problem.v_cp + (aic_cat @ g).reshape(3, n).T
         return g - polar_target(static, U, problem)[0]
 
+    scale = residual_scale(problem)
+
+    def step(g, f):
+        g = g - j_inv @ f
+        return g, F(g)
+
+    def converged(g, f):
+        return (jnp.max(jnp.abs(f)) / scale <= opts.tol) & jnp.all(jnp.isfinite(g))
+
     g = gamma0
     f = F(g)
     for _ in range(n_iter):
-        g = g - j_inv @ f
-        f = F(g)
-    res = jnp.max(jnp.abs(f)) / residual_scale(problem)
-    ok = (res <= opts.tol) & jnp.all(jnp.isfinite(g))
-    done = (g, jnp.stack([ok.astype(g.dtype), res, jnp.asarray(float(n_iter))]))
+        g, f = step(g, f)
+
+    # Up to EXTRA_STEPS more where the fixed steps fell short (a start far from the
+    # reference state contracts more slowly): a loop of no trip where they did not,
+    # and under vmap one that runs only while an item of the batch still needs it.
+    def more(c):
+        g, f, k = c
+        return (k < n_iter + EXTRA_STEPS) & ~converged(g, f)
+
+    def body(c):
+        g, f, k = c
+        return (*step(g, f), k + 1)
+
+    g, f, k = jax.lax.while_loop(more, body, (g, f, jnp.asarray(n_iter)))
+    res = jnp.max(jnp.abs(f)) / scale
+    ok = converged(g, f)
+    done = (g, jnp.stack([ok.astype(g.dtype), res, k.astype(g.dtype)]))
     return unless_none(~ok, lambda g: newton(static, problem, g), (g,), done)
 
 
@@ -94,3 +123,13 @@ def chord_solve(kite, state, options, gamma0, system, n_iter: int = 2):
         kite, state, options, static, system.panels, system.ref, problem, system.aic_ac, gamma, status,
         stacked=system.matrices,
     )  # fmt: skip
+
+
+def inverse_jacobian(kite, state, options, gamma, system):
+    """J⁻¹ (N, N) of the Γ residual at ``gamma`` and ``state`` on the frozen ``system``:
+    a preconditioner for :func:`chord_solve` nearer the flight than the start's (not
+    differentiated)."""
+    static = problem_static(kite, options)
+    problem = point_problem(kite, state, system.panels, system.ref, system.cp, system.aic)
+    J = jacobian(static, jax.lax.stop_gradient(gamma), jax.lax.stop_gradient(problem))
+    return jax.lax.stop_gradient(jnp.linalg.inv(J))

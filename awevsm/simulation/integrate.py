@@ -8,11 +8,13 @@ from __future__ import annotations
 
 from typing import ClassVar  # noqa: F401 - the diffrax RK4's string annotations need it here
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from awevsm.simulation.model import Config, evaluate
+from awevsm.simulation.model import Config, chord_preconditioner, evaluate
 
 __all__ = ["run_program", "progress_sink"]
 
@@ -33,7 +35,13 @@ def _alive(cfg, y, d):
 def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every):
     """Fixed-step RK4 in a lax.scan: ``n_save`` saved points, ``every`` steps apart."""
 
-    def f(t, y, c):
+    # The chord solve's inverse Jacobian is refreshed every cfg.refresh steps at the
+    # step's start (a cond on the step count, which vmap leaves a cond: the count is
+    # the same for every run of a batch), so that the chord steps keep contracting as
+    # fast as at the start wherever the flight goes.
+    refresh = cfg.gamma_solve == "chord" and cfg.aero == "vsm" and cfg.refresh > 0
+
+    def f(t, y, c, P=P):
         return evaluate(cfg, P, t, y, c)
 
     # The four stages in a loop of their own, so that the program holds the
@@ -41,14 +49,23 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every):
     a = jnp.asarray([0.0, 0.5, 0.5, 1.0])
     b = jnp.asarray([1.0, 2.0, 2.0, 1.0]) / 6.0
 
-    def stage(c, x):
-        t, y, k, acc, cc = c
-        ai, bi = x
-        kn, cn, d = f(t + ai * dt, y + ai * dt * k, cc)
-        return (t, y, kn, acc + bi * kn, cn), d
-
     def one_step(state, _):
-        t, y, c, code = state
+        t, y, c, code, i, j_inv = state
+        Pi = P
+        if refresh:
+            j_inv = jax.lax.cond(
+                (i % cfg.refresh == 0) & (i > 0),
+                lambda: chord_preconditioner(cfg, P, t, y, c["gamma"]),
+                lambda: j_inv,
+            )
+            Pi = dict(P, geometry=dataclasses.replace(P["geometry"], j_inv=j_inv))
+
+        def stage(c, x):
+            t, y, k, acc, cc = c
+            ai, bi = x
+            kn, cn, d = f(t + ai * dt, y + ai * dt * k, cc, Pi)
+            return (t, y, kn, acc + bi * kn, cn), d
+
         z = jnp.zeros_like(y)
         (_, _, _, acc, c4), ds = jax.lax.scan(stage, (t, y, z, z, c), (a, b))
         d = jax.tree_util.tree_map(lambda v: v[0], ds)
@@ -59,7 +76,7 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every):
         y1 = jnp.where(ok, y1, y)
         c4 = jax.tree_util.tree_map(lambda u, v: jnp.where(ok, u, v), c4, c)
         t1 = jnp.where(ok, t + dt, t)
-        return (t1, y1, c4, code), (t, y, d)
+        return (t1, y1, c4, code, i + 1, j_inv), (t, y, d)
 
     # Reverse mode keeps only each step's carry and recomputes the step in the backward
     # pass (a checkpointed adjoint); a run that is not differentiated is unchanged.
@@ -72,7 +89,8 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every):
         first = jax.tree_util.tree_map(lambda a: a[0], (ts, ys, ds))
         return state, (*first, state[2]["gamma"], state[3])
 
-    init = (jnp.asarray(0.0), y0, carry0, jnp.asarray(0))
+    j0 = P["geometry"].j_inv if refresh else jnp.zeros(())
+    init = (jnp.asarray(0.0), y0, carry0, jnp.asarray(0), jnp.asarray(0), j0)
     final, out = jax.lax.scan(saved, init, None, length=n_save)
     return final, out
 

@@ -66,7 +66,8 @@ class Config:
     tether_drag: the simple line's drag; particles: the dynamic tether's N;
     winch: ``"fixed"``, ``"prescribed"`` or ``"force"``; controller: ``"frozen"``,
     ``"lqr"`` or ``"user"``; wind: ``"uniform"``, ``"log"``, ``"power"`` or ``"user"``;
-    aero: ``"vsm"`` or ``"lut"``; ground: check ground contact.
+    aero: ``"vsm"`` or ``"lut"``; ground: check ground contact; refresh: the RK4 steps
+    between refreshes of the chord solve's inverse Jacobian (0: the start's throughout).
     """
 
     tether: str = "simple"
@@ -78,6 +79,7 @@ class Config:
     aero: str = "vsm"
     gamma_solve: str = "newton"
     chord_steps: int = 2
+    refresh: int = 8
     solver: SolverOptions = SolverOptions()
     lumped: LumpedOptions = LumpedOptions()
     ground: bool = True
@@ -313,10 +315,9 @@ def _solve_chord(kite, st: State, options: SolverOptions, gamma0, system):
 # ------------------------------------------------------------------------- rhs
 
 
-def evaluate(cfg: Config, P: dict, t, y, carry):
-    """``(ẏ, new carry, diagnostics)`` at ``(t, y)``; ``carry`` holds the warm starts
-    (``gamma``, and the lumped tether's ``tension``)."""
-    m, inertia, r_att = P["mass"], P["inertia"], P["r_att"]
+def flight_state(cfg: Config, P: dict, t, y):
+    """``(State, q/|q|, C_GB)``: the VSM's state (α, β, V in the apparent wind at the CG,
+    the normalised rates, the controls) at ``(t, y)``."""
     p, v, q, w = y[0:3], y[3:6], y[6:10], y[10:13]
     qn = q / jnp.sqrt(jnp.sum(q * q))
     C = quaternion_dcm(qn)
@@ -325,7 +326,25 @@ def evaluate(cfg: Config, P: dict, t, y, carry):
     ref = P["kite_ref"]
     rates = jnp.stack([w[0] * ref["span"], w[1] * ref["chord"], w[2] * ref["span"]]) / (2 * V)
     u = controls(cfg, P, t, y)
-    st = State(alpha=alpha, beta=beta, airspeed=V, rho=P["rho"], rates=rates, controls=u)
+    return State(alpha=alpha, beta=beta, airspeed=V, rho=P["rho"], rates=rates, controls=u), qn, C
+
+
+def chord_preconditioner(cfg: Config, P: dict, t, y, gamma):
+    """The chord solve's inverse Γ Jacobian (N, N) at ``(t, y)`` and ``gamma`` (a
+    refresh of the frozen system's ``j_inv``; not differentiated)."""
+    from awevsm.simulation.fast_solve import inverse_jacobian
+
+    st, _, _ = flight_state(cfg, P, t, y)
+    return inverse_jacobian(P["kite"], st, cfg.solver, gamma, P["geometry"])
+
+
+def evaluate(cfg: Config, P: dict, t, y, carry):
+    """``(ẏ, new carry, diagnostics)`` at ``(t, y)``; ``carry`` holds the warm starts
+    (``gamma``, and the lumped tether's ``tension``)."""
+    m, inertia, r_att = P["mass"], P["inertia"], P["r_att"]
+    p, v, q, w = y[0:3], y[3:6], y[6:10], y[10:13]
+    st, qn, C = flight_state(cfg, P, t, y)
+    V, alpha, beta, u = st.airspeed, st.alpha, st.beta, st.controls
     f_k, m_k, gamma, astat = aerodynamics(cfg, P, st, carry["gamma"])
     F_B = _D * f_k + P["thrust"]
     M_B = _D * m_k
