@@ -6,9 +6,8 @@ codes of a run's events. ``run_program`` is the jittable run that ``simulate`` c
 
 from __future__ import annotations
 
-from typing import ClassVar  # noqa: F401 - the diffrax RK4's string annotations need it here
-
 import dataclasses
+from typing import ClassVar  # noqa: F401 - the diffrax RK4's string annotations need it here
 
 import jax
 import jax.numpy as jnp

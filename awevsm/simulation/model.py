@@ -342,7 +342,7 @@ def evaluate(cfg: Config, P: dict, t, y, carry):
     """``(ẏ, new carry, diagnostics)`` at ``(t, y)``; ``carry`` holds the warm starts
     (``gamma``, and the lumped tether's ``tension``)."""
     m, inertia, r_att = P["mass"], P["inertia"], P["r_att"]
-    p, v, q, w = y[0:3], y[3:6], y[6:10], y[10:13]
+    p, v, w = y[0:3], y[3:6], y[10:13]
     st, qn, C = flight_state(cfg, P, t, y)
     V, alpha, beta, u = st.airspeed, st.alpha, st.beta, st.controls
     f_k, m_k, gamma, astat = aerodynamics(cfg, P, st, carry["gamma"])
