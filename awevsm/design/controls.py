@@ -12,13 +12,11 @@ and c_lα the bare section's lift slope at α = 0 averaged over the control's su
 
 from __future__ import annotations
 
-import jax.numpy as jnp
 import numpy as np
 
+from awevsm.design.stall import bare_slopes, stall_grid
 from awevsm.errors import InputError
 from awevsm.vsm.geometry import Kite, surface_slices
-from awevsm.vsm.polars import lift_and_slope
-from awevsm.vsm.problem import problem_static
 
 __all__ = ["DEFLECTION_LIMIT_DEG", "flap_effectiveness", "control_limits"]
 
@@ -44,9 +42,10 @@ def control_limits(kite: Kite, controls, options, deflection_deg: float = DEFLEC
     if unknown:
         raise InputError("control_limits", sorted(unknown), f"names of the trim controls {list(controls)}")
     specs = {c.name: c for c in kite.spec.controls}
-    static = problem_static(kite, options)
-    n = kite.spec.n_panels
-    slope = np.asarray(lift_and_slope(kite.polars, static.index, jnp.zeros(n), None, static.weight)[1])
+    # The slope at α = 0: the first point of the stall search's grid, whose compiled
+    # program the stall angles use too (evaluating the polars eagerly took ~2 s of tiny
+    # compilations on a first call).
+    slope = bare_slopes(kite, options, stall_grid())[0]
     slices = surface_slices(kite.spec)
     out = []
     for name in controls:

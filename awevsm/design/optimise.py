@@ -15,8 +15,9 @@ returns the last converged point's values with the objective raised by
 :data:`FAIL_PENALTY` × |objective| and the constraints violated by 1, so SLSQP's line
 search backtracks; the history records the point (``failed_trim``).
 
-SLSQP stops when the objective changes by less than ``tol``; where the stationarity is
-still above ``kkt_tol`` it is restarted from its last point (:data:`RESTARTS` times at most).
+SLSQP stops at the first iterate where the KKT conditions below hold (``stop_at_kkt``), or
+when the objective changes by less than ``tol``; where the stationarity is then still above
+``kkt_tol`` it is restarted from its last point (:data:`RESTARTS` times at most).
 
 **Multipliers and KKT.** At the end the Lagrange multipliers are those of the active set
 (constraint rows within ``active_tol`` of their bound, variables at a bound) that best
@@ -56,6 +57,13 @@ CONTINUATION_STEPS = 4
 RESTARTS = 3
 #: The objective's penalty at a point that does not trim, relative to its size.
 FAIL_PENALTY = 1.0
+#: The largest scaled constraint violation at which a search stops on the KKT check.
+KKT_STOP_FEASIBILITY = 1e-9
+#: The Levenberg–Marquardt iteration limit of the search's trims: warm-started, they
+#: converge in at most 5–6 iterations; one that has not by this many is taken as failed
+#: (and continued from the last good design) instead of running to the trim's own
+#: limit (30), which made the failed trims 70 % of the megawes study's search time.
+SEARCH_TRIM_ITERATIONS = 12
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,6 +146,13 @@ class Design:
     def names(self):
         return [v.name for v in self.prob.variables]
 
+    @property
+    def trim_options(self) -> TrimOptions:
+        """The options of the design's host trims: the problem's, with at most
+        :data:`SEARCH_TRIM_ITERATIONS` iterations."""
+        o = self.prob.options
+        return dataclasses.replace(o, max_iter=min(o.max_iter, SEARCH_TRIM_ITERATIONS))
+
     def point(self, z):
         """The kite and conditions of the design z (physical)."""
         return program.design_kite(self.kite, self.conditions, np.asarray(z, dtype=float), prob=self.prob)
@@ -151,8 +166,9 @@ class Design:
         conds = [cond.replace(azimuth=phi) for phi in self.prob.azimuths]
         if self.prob.closed_loop:
             conds.append(linear_conditions(cond, self.prob))
+        opts = self.trim_options
         for i, c in enumerate(conds):
-            r = trim(kite, c, self.prob.options, guess=X[i])
+            r = trim(kite, c, opts, guess=X[i])
             if not bool(r.converged):
                 return None
             out.append(r)
@@ -280,7 +296,9 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
     kd, cd = d.point(z0)
     for phi in az:
         guess = None if not X else X[-1]
-        r = trim(kd, cd.replace(azimuth=phi), options, guess=guess)
+        r = trim(kd, cd.replace(azimuth=phi), d.trim_options, guess=guess)
+        if not bool(r.converged):  # the start, from the default guess: the trim's own limit
+            r = trim(kd, cd.replace(azimuth=phi), options, guess=guess)
         if not bool(r.converged):
             raise InputError(
                 "kite",
@@ -290,7 +308,7 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
         X.append(np.asarray(r.x))
     if prob.closed_loop:
         c_lin = linear_conditions(cd, prob)
-        r = trim(kd, c_lin, options, guess=X[0])
+        r = trim(kd, c_lin, d.trim_options, guess=X[0])
         if not bool(r.converged):
             r = trim(kd, c_lin, options)
         if not bool(r.converged):
@@ -354,6 +372,7 @@ def optimise(
     tol: float = 1e-12,
     active_tol: float = 1e-6,
     kkt_tol: float = 1e-6,
+    stop_at_kkt: bool = True,
 ) -> DesignResult:
     """The design of ``kite`` with the most traction power at ``conditions`` under
     ``constraints`` (module docstring; docs/design.md).
@@ -373,6 +392,9 @@ def optimise(
         max_iter, tol: SLSQP's iteration limit and tolerance (on the scaled objective).
         active_tol: a scaled constraint row within this of its bound is active.
         kkt_tol: the largest stationarity residual of a converged result.
+        stop_at_kkt: stop SLSQP at the first iterate where the KKT conditions hold
+            (stationarity and complementarity ≤ ``kkt_tol``, every scaled constraint
+            within :data:`KKT_STOP_FEASIBILITY`); False: run SLSQP to its own ``tol``.
     """
     if objective != "power":
         raise InputError("objective", objective, "'power'")
@@ -429,14 +451,33 @@ def optimise(
 
     prev = {"u": (z_start - d.lo) / span}
 
+    stopped = {"kkt": False}
+
     def callback(u):
-        v, _, failed = at(u)
+        v, Jv, failed = at(u)
         history.append({
             "objective": float(v[0]), "violation": float(max(0.0, np.max(v[1:], initial=0.0))),
             "step": float(np.linalg.norm(u - prev["u"])),
             "failed_trims": sum(1 for h in history if h.get("failed_trim")),
         })  # fmt: skip
         prev["u"] = np.asarray(u, float).copy()
+        if failed or not stop_at_kkt:
+            return
+        # Stop once the first-order conditions hold (the check at the end, made at every
+        # iterate): SLSQP would go on until its objective stops changing by ``tol``, which
+        # in the megawes study took as many evaluations again after the optimum was
+        # reached (the last ones changing the power in its tenth digit).
+        g_u = v[1:]
+        lam_u, _, _, stat_u = _multipliers(-Jv[0] * span / p_ref, Jv[1:] * span[None, :], g_u,
+                                           np.clip(u, 0.0, 1.0), active_tol)  # fmt: skip
+        feas_u = max(0.0, float(np.max(g_u, initial=0.0)))
+        if (
+            stat_u <= kkt_tol
+            and feas_u <= KKT_STOP_FEASIBILITY
+            and np.max(np.abs(lam_u * g_u), initial=0.0) <= kkt_tol
+        ):
+            stopped["kkt"] = True
+            raise StopIteration
 
     u0 = (z_start - d.lo) / span
     cons = [{"type": "ineq", "fun": c, "jac": dc}] if len(first[0]) > 1 else []
@@ -455,7 +496,7 @@ def optimise(
         grad_f = -J[0] * span / p_ref
         G = J[1:] * span[None, :]
         lam, mu_lo, mu_hi, stat = _multipliers(grad_f, G, g, u, active_tol)
-        if stat <= kkt_tol or nit >= max_iter or not (res.success or int(res.status) == 8):
+        if stopped["kkt"] or stat <= kkt_tol or nit >= max_iter or not (res.success or int(res.status) == 8):
             break
         u0 = u  # restart: SLSQP's quasi-Newton Hessian starts again from the identity
     feas = float(max(0.0, np.max(g, initial=0.0)))
@@ -480,9 +521,11 @@ def optimise(
     bm = {names[i]: float(m) for i, m in {**mu_lo, **mu_hi}.items()}
     # SLSQP's "positive directional derivative in line search" (status 8) is how it stops
     # at an optimum it cannot improve on within its tolerance: the KKT check decides.
-    slsqp_ok = bool(res.success) or int(res.status) == 8
+    slsqp_ok = bool(res.success) or int(res.status) == 8 or stopped["kkt"]
     ok = slsqp_ok and stat <= kkt_tol and feas <= active_tol
-    if ok:
+    if ok and stopped["kkt"]:
+        reason = f"converged (KKT holds at iteration {nit}; SLSQP stopped there)"
+    elif ok:
         reason = "converged" if res.success else f"converged (KKT holds; SLSQP: {res.message})"
     elif not slsqp_ok:
         reason = str(res.message)

@@ -33,14 +33,11 @@ def stall_angles(kite: Kite, options) -> tuple[np.ndarray, np.ndarray]:
     """``(alpha_min, alpha_max)`` (N,) [rad]: each panel's negative and positive stall
     angle (``options`` a :class:`~awevsm.vsm.circulation.SolverOptions`, for the polar
     blending)."""
-    static = problem_static(kite, options)
     n = kite.spec.n_panels
-    grid = np.radians(np.arange(0.0, STALL_SEARCH_DEG + 1e-9, _STEP_DEG))
+    grid = stall_grid()
 
     def slopes(a):
-        return np.asarray(
-            _slopes(kite.polars, jnp.asarray(a), _hashable(static.index), _hashable(static.weight), n)
-        )
+        return bare_slopes(kite, options, a)
 
     out = []
     for sign in (1.0, -1.0):
@@ -56,6 +53,22 @@ def stall_angles(kite: Kite, options) -> tuple[np.ndarray, np.ndarray]:
                 ang[j] = sign * (grid[k] + w * (grid[k + 1] - grid[k]))
         out.append(ang)
     return out[1], out[0]
+
+
+def stall_grid() -> np.ndarray:
+    """The angles [rad] of the stall search, from 0 up (its first point is α = 0)."""
+    return np.radians(np.arange(0.0, STALL_SEARCH_DEG + 1e-9, _STEP_DEG))
+
+
+def bare_slopes(kite: Kite, options, alphas) -> np.ndarray:
+    """∂c_l/∂α (G, N) of every panel's bare section at each of ``alphas`` [rad] (G,), one
+    compiled program per grid size (the stall search's, :func:`stall_grid`, serves the
+    control range's slope at α = 0 too)."""
+    static = problem_static(kite, options)
+    return np.asarray(
+        _slopes(kite.polars, jnp.asarray(alphas), _hashable(static.index), _hashable(static.weight),
+                kite.spec.n_panels)
+    )  # fmt: skip
 
 
 @partial(jax.jit, static_argnames=("index", "weight", "n"))
