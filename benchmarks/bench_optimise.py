@@ -103,15 +103,16 @@ def _anatomy(constraint_sets):
     out = []
     for name, cons in constraint_sets:
         d = setup(kite, cond, VARIABLES, cons, bounds=_study_bounds(kite))
-        if d.ahead is not None:
-            d.ahead.join()
+        for t in d.ahead or ():
+            if t is not None:
+                t.join()
 
         def impl(*args, prob):
             return program._evaluate_impl(*args, prob)
 
         f = jax.jit(impl, static_argnames=("prob",), compiler_options=_compile.QUICK)
         t0 = time.perf_counter()
-        low = f.lower(kite, cond, d.X, d.z0, d.weights, prob=d.prob)
+        low = f.lower(kite, cond, d.X, d.z0, d.data, prob=d.prob)
         t_low = time.perf_counter() - t0
         t0 = time.perf_counter()
         low.compile()
@@ -158,7 +159,7 @@ def main():
         t_trim.append(time.perf_counter() - t0)
         Xi = np.asarray(tr.x)[None]
         t0 = time.perf_counter()
-        out = program.evaluate(kite, cond, Xi, zi, d.weights, prob=d.prob)
+        out = program.evaluate(kite, cond, Xi, zi, d.data, prob=d.prob)
         np.asarray(out[1])
         t_eval.append(time.perf_counter() - t0)
     te, tt = np.median(t_eval), np.median(t_trim)

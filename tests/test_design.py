@@ -374,7 +374,8 @@ def test_closed_loop_constraint_gradient_and_binding_optimum(megawes):
     t_lin = awevsm.trim(kd, c_lin, guess=d.X[-1])
     model = linear_stability(kd, c_lin, t_lin)
     n = len(model.states)
-    Q, R = np.diag(d.weights[:n]), np.diag(d.weights[n:])
+    w = d.data["weights"]
+    Q, R = np.diag(w[:n]), np.diag(w[n:])
     ref = float(np.max(np.real(lqr(model, Q, R).closed_loop.eigenvalues)))
     assert float(aux["closed_loop"]) == pytest.approx(ref, rel=1e-9)
     assert float(closed_loop_abscissa(model.A, model.B, Q, R)) == pytest.approx(ref, rel=1e-12)

@@ -20,6 +20,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from awevsm.design.mass import MassModel, apply_mass_model
 from awevsm.design.power import loyd_power
@@ -32,7 +33,7 @@ from awevsm.flight.problem import TrimOptions, effective_problem
 from awevsm.vsm.geometry import build_panels, reference_values, surface_slices
 from awevsm.vsm.solve import solve as vsm_solve
 
-__all__ = ["DesignProblem", "design_point", "design_functions", "linear_conditions"]
+__all__ = ["DesignProblem", "design_point", "design_functions", "linear_conditions", "problem_data"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,8 +47,9 @@ class DesignProblem:
         options: the trim options.
         azimuths: the azimuths [rad] the design is trimmed at (one in the thesis' form).
         mass_model: the calibrated mass model, or None (the mass stays).
-        control_limits: each trim control's range (ΔC_L or rad).
-        stall_min, stall_max: each panel's stall angles [rad].
+        n_panels: the kite's panels (the stall rows; their stall angles, the controls'
+            ranges and the closed loop's weights are the program's data, not its
+            structure: :func:`design_functions`).
         strength, safety_factor: the design-load rule.
     """
 
@@ -56,9 +58,7 @@ class DesignProblem:
     options: TrimOptions
     azimuths: tuple
     mass_model: MassModel | None
-    control_limits: tuple
-    stall_min: tuple
-    stall_max: tuple
+    n_panels: int
     strength: float
     safety_factor: float
 
@@ -76,9 +76,16 @@ class DesignProblem:
     @property
     def n_rows(self) -> dict:
         """The number of rows of each constraint."""
-        n_az, n_p = len(self.azimuths), len(self.stall_max)
+        n_az, n_p = len(self.azimuths), self.n_panels
         rows = {"tension": n_az, "stall": 2 * n_p * n_az, "controls": 6 * n_az}
         return {c[0]: rows.get(c[0], 1) for c in self.constraints}
+
+
+def problem_data(stall_min, stall_max, control_limits, weights=()) -> dict:
+    """The data argument of :func:`design_functions` (float64 NumPy arrays)."""
+    f = lambda a: np.asarray(a, dtype=float).reshape(-1)  # noqa: E731
+    return {"stall_min": f(stall_min), "stall_max": f(stall_max), "control_limits": f(control_limits),
+            "weights": f(weights)}  # fmt: skip
 
 
 def linear_conditions(cond, prob: DesignProblem):
@@ -127,11 +134,14 @@ def first_span_area(kite):
     return jnp.sum(panels.width[s]), jnp.sum(panels.chord[s] * panels.width[s])
 
 
-def design_functions(kite0, cond0, X, z, prob: DesignProblem, weights=None):
+def design_functions(kite0, cond0, X, z, prob: DesignProblem, data: dict):
     """``(power [W], g (rows ≤ 0), R (6 n_blocks), aux)`` of the design ``z`` at the
-    unknowns ``X`` (n_blocks, 6) (module docstring); ``weights``: the diagonals of the
-    closed loop's LQR weights Q (12) and R (the controls), concatenated
-    (:func:`~awevsm.design.stability.lqr_weights`), with ``closed_loop`` only."""
+    unknowns ``X`` (n_blocks, 6) (module docstring). ``data`` (:func:`problem_data`):
+    ``stall_min``, ``stall_max`` (N,) each panel's stall angles [rad], ``control_limits``
+    (3,) each trim control's range (ΔC_L or rad), ``weights`` the diagonals of the closed
+    loop's LQR weights Q (12) and R (the controls), concatenated
+    (:func:`~awevsm.design.stability.lqr_weights`; empty without ``closed_loop``)."""
+    weights = data["weights"]
     kite, cond = design_point(kite0, cond0, z, prob)
     opts = prob.options
     need = {c[0] for c in prob.constraints}
@@ -176,8 +186,8 @@ def design_functions(kite0, cond0, X, z, prob: DesignProblem, weights=None):
     if "tail_volume" in need:
         aux["tail_volume"] = tail_volume(kite)
 
-    lim = jnp.asarray(prob.control_limits)
-    smin, smax = jnp.asarray(prob.stall_min), jnp.asarray(prob.stall_max)
+    lim = jnp.asarray(data["control_limits"])
+    smin, smax = jnp.asarray(data["stall_min"]), jnp.asarray(data["stall_max"])
     rows, quantities = [], {}
     for name, sense, bound, scale in prob.constraints:
         if name == "tension":

@@ -37,7 +37,7 @@ import numpy as np
 from awevsm.design import program
 from awevsm.design.constraints import CONSTRAINTS, DEFAULT_CONSTRAINTS, parse_constraints
 from awevsm.design.controls import control_limits as _control_limits
-from awevsm.design.functions import DesignProblem, linear_conditions
+from awevsm.design.functions import DesignProblem, linear_conditions, problem_data
 from awevsm.design.mass import MassModel, mass_model
 from awevsm.design.stability import lqr_weights
 from awevsm.design.stall import stall_angles
@@ -139,8 +139,8 @@ class Design:
     X: np.ndarray  # the last converged trims' unknowns (n_az, 6)
     z_good: np.ndarray
     n_eval: int = 0
-    ahead: object = None  # the design program's compilation in the background (program.compile_ahead)
-    weights: np.ndarray = None  # the closed loop's LQR weights (diagonals of Q and R), else empty
+    ahead: list = None  # the design programs' compilations in the background (program.compile_ahead)
+    data: dict = None  # the design program's data (functions.problem_data)
 
     @property
     def names(self):
@@ -153,8 +153,14 @@ class Design:
         o = self.prob.options
         return dataclasses.replace(o, max_iter=min(o.max_iter, SEARCH_TRIM_ITERATIONS))
 
+    def _wait(self, i):
+        if self.ahead is not None and self.ahead[i] is not None:
+            self.ahead[i].join()
+            self.ahead[i] = None
+
     def point(self, z):
         """The kite and conditions of the design z (physical)."""
+        self._wait(0)
         return program.design_kite(self.kite, self.conditions, np.asarray(z, dtype=float), prob=self.prob)
 
     def trims(self, z, X=None):
@@ -201,11 +207,9 @@ class Design:
         if r is None:
             return None
         X = np.stack([np.asarray(q.x) for q in r])
-        if self.ahead is not None:
-            self.ahead.join()
-            self.ahead = None
+        self._wait(1)
         vals, J, R, aux = program.evaluate(
-            self.kite, self.conditions, X, np.asarray(z, float), self.weights, prob=self.prob
+            self.kite, self.conditions, X, np.asarray(z, float), self.data, prob=self.prob
         )
         if not (np.all(np.isfinite(vals)) and np.all(np.isfinite(J))):
             return None  # e.g. a Riccati equation without a stabilising solution
@@ -279,19 +283,21 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
         raise InputError("azimuths", azimuths, "a whole number ≥ 1")
     az = tuple(2 * np.pi * i / azimuths for i in range(int(azimuths))) if options.gravity else (
         float(conditions.azimuth),)  # fmt: skip
-    smin, smax = stall_angles(kite, options.solver)
-    lim = _control_limits(kite, options.controls, options.solver, deflection_deg, control_limits)
     prob = DesignProblem(
         variables=vs, constraints=_resolve_constraints(cons, kite, conditions, z0, vs, options), options=options,
-        azimuths=az, mass_model=mm, control_limits=tuple(float(x) for x in lim),
-        stall_min=tuple(float(x) for x in smin), stall_max=tuple(float(x) for x in smax),
-        strength=float(strength), safety_factor=float(safety_factor),
+        azimuths=az, mass_model=mm, n_panels=kite.spec.n_panels, strength=float(strength),
+        safety_factor=float(safety_factor),
     )  # fmt: skip
-    # The design program compiles while the start is trimmed (its first call waits for it).
-    n_w = 12 + len(kite.controls) if prob.closed_loop else 0
-    ahead = program.compile_ahead(kite, conditions, z0, n_w, prob)
+    # The design programs compile in the background while the stall angles and the control
+    # range are found and the start is trimmed (their first calls wait for them).
+    N, n_w = kite.spec.n_panels, (12 + len(kite.controls) if prob.closed_loop else 0)
+    shapes = problem_data(np.full(N, np.nan), np.full(N, np.nan), np.full(len(options.controls), np.nan),
+                          np.full(n_w, np.nan))  # fmt: skip
+    ahead = program.compile_ahead(kite, conditions, len(vs), shapes, prob)
+    smin, smax = stall_angles(kite, options.solver)
+    lim = _control_limits(kite, options.controls, options.solver, deflection_deg, control_limits)
     d = Design(prob, kite, conditions, z0, lo, hi, X=np.full((prob.n_blocks, 6), np.nan), z_good=None,
-               ahead=ahead, weights=np.zeros(0))  # fmt: skip
+               ahead=list(ahead), data=problem_data(smin, smax, lim))  # fmt: skip
     X = []
     kd, cd = d.point(z0)
     for phi in az:
@@ -318,7 +324,7 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
             )  # fmt: skip
         X.append(np.asarray(r.x))
         q, rr = lqr_weights(kd, c_lin, r, options)
-        d.weights = np.concatenate([q, rr])
+        d.data = problem_data(smin, smax, lim, np.concatenate([q, rr]))
     d.X = np.stack(X)
     return d
 

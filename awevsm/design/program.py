@@ -30,16 +30,16 @@ from awevsm.design.functions import DesignProblem, design_functions, design_poin
 __all__ = ["evaluate", "design_kite", "compiled_count", "compile_ahead"]
 
 
-def _evaluate_impl(kite0, cond0, X, z, weights, prob: DesignProblem):
-    """``(values, jacobian, residual, aux)`` (``weights``: the closed loop's LQR weights,
-    :func:`~awevsm.design.functions.design_functions`; empty without it): ``values`` = (power [W], g rows...) at the
+def _evaluate_impl(kite0, cond0, X, z, data, prob: DesignProblem):
+    """``(values, jacobian, residual, aux)`` (``data``: the problem's numbers,
+    :func:`~awevsm.design.functions.problem_data`): ``values`` = (power [W], g rows...) at the
     trims' exact roots (to second order in their residual),
     ``jacobian`` their total derivative (m, n_z) in z (physical units), ``residual`` the
     stacked trim residual at X (zero at the trims), ``aux`` as the design functions'."""
     n_b = X.shape[0]  # the trims: one per azimuth (and the closed loop's v_r = 0)
 
     def F(X, z):
-        power, g, R, aux = design_functions(kite0, cond0, X, z, prob, weights)
+        power, g, R, aux = design_functions(kite0, cond0, X, z, prob, data)
         return jnp.concatenate([power[None], g, R]), (power, g, R, aux)
 
     (JX, Jz), (power, g, R, aux) = jax.jacfwd(F, argnums=(0, 1), has_aux=True)(X, z)
@@ -66,24 +66,34 @@ def _evaluate_impl(kite0, cond0, X, z, weights, prob: DesignProblem):
 evaluate = _compile.Program(_evaluate_impl, ("prob",), quick_only=True, name="awevsm.design")
 
 
-def compile_ahead(kite0, cond0, z, n_weights: int, prob: DesignProblem) -> threading.Thread:
-    """Start compiling :data:`evaluate` for this design structure in a background thread
-    (XLA releases the GIL while it compiles), so that it overlaps the host work before the
-    first evaluation (the starting trims and their programs' compilations); join the
-    thread before the first call. A failure there is ignored: the call then compiles (and
-    raises) as it would have."""
+def compile_ahead(
+    kite0, cond0, n_z: int, data: dict, prob: DesignProblem
+) -> tuple[threading.Thread, threading.Thread]:
+    """Start compiling the design programs for this structure in background threads (XLA
+    releases the GIL while it compiles), so that they overlap the host work before the
+    first evaluation (the start's variable values, stall angles and trims, with their own
+    programs' compilations): ``(design_kite's thread, evaluate's thread)``; join each
+    before the first call of its program. Only shapes matter: ``n_z`` variables, ``data``
+    (:func:`~awevsm.design.functions.problem_data`, NaN allowed). A failure there is
+    ignored: the call then compiles (and raises) as it would have."""
     X = np.full((prob.n_blocks, 6), np.nan)
-    z = np.asarray(z, dtype=float)
+    z = np.full(n_z, np.nan)
 
-    def run():
+    def run(program, *args):
         try:
-            evaluate.compile_ahead(kite0, cond0, X, z, np.full(n_weights, np.nan), prob=prob)
+            program.compile_ahead(*args, prob=prob)
         except Exception:  # noqa: BLE001 - the first call reports it
             pass
 
-    t = threading.Thread(target=run, name="awevsm.design.compile_ahead", daemon=True)
-    t.start()
-    return t
+    threads = (
+        threading.Thread(target=run, args=(design_kite, kite0, cond0, z), daemon=True,
+                         name="awevsm.design.compile_ahead.kite"),
+        threading.Thread(target=run, args=(evaluate, kite0, cond0, X, z, data), daemon=True,
+                         name="awevsm.design.compile_ahead"),
+    )  # fmt: skip
+    for t in threads:
+        t.start()
+    return threads
 
 
 def _design_kite_impl(kite0, cond0, z, prob: DesignProblem):
