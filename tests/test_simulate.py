@@ -261,10 +261,10 @@ def test_gradient_of_mean_power_against_central_differences():
         return jnp.mean(out["diag"]["power"])
 
     W0 = float(P["wind"]["W"])
-    g = float(jax.jit(jax.grad(mean_power))(W0))
-    f = jax.jit(mean_power)
+    vg = jax.jit(jax.value_and_grad(mean_power))  # one program for the values too
+    g = float(vg(W0)[1])
     h = 1e-3
-    fd = (float(f(W0 + h)) - float(f(W0 - h))) / (2 * h)
+    fd = (float(vg(W0 + h)[0]) - float(vg(W0 - h)[0])) / (2 * h)
     assert abs(g - fd) / abs(fd) < 1e-5
 
 

@@ -36,7 +36,7 @@ from awevsm.vsm.circulation import (
     residual_scale,
     unless_none,
 )
-from awevsm.vsm.linalg import lu_factor, lu_solve
+from awevsm.vsm.linalg import gauss_lu_factor, gauss_lu_solve, lu_factor, lu_solve
 from awevsm.vsm.loads import loads_from_gamma
 from awevsm.vsm.problem import point_problem, problem_static
 
@@ -132,4 +132,9 @@ def inverse_jacobian(kite, state, options, gamma, system):
     static = problem_static(kite, options)
     problem = point_problem(kite, state, system.panels, system.ref, system.cp, system.aic)
     J = jacobian(static, jax.lax.stop_gradient(gamma), jax.lax.stop_gradient(problem))
+    if options.linear_solve == "gauss":  # no LAPACK call (programs sharded over CPU devices)
+        lu = gauss_lu_factor(J)
+        return jax.lax.stop_gradient(
+            jax.vmap(lambda e: gauss_lu_solve(lu, e), out_axes=1)(jnp.eye(J.shape[0]))
+        )
     return jax.lax.stop_gradient(jnp.linalg.inv(J))

@@ -31,8 +31,10 @@ def _alive(cfg, y, d):
     return code
 
 
-def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every):
-    """Fixed-step RK4 in a lax.scan: ``n_save`` saved points, ``every`` steps apart."""
+def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every, n_live=None):
+    """Fixed-step RK4 in a lax.scan: ``n_save`` saved points, ``every`` steps apart;
+    with ``n_live`` (an integer array, ≤ n_save) only the first ``n_live`` are computed
+    and the rest are zeros (one program for every run no longer than ``n_save``)."""
 
     # The chord solve's inverse Jacobian is refreshed every cfg.refresh steps at the
     # step's start (a cond on the step count, which vmap leaves a cond: the count is
@@ -81,7 +83,7 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every):
     # pass (a checkpointed adjoint); a run that is not differentiated is unchanged.
     step = jax.checkpoint(one_step, prevent_cse=False)
 
-    def saved(state, _):
+    def block(state):
         state, (ts, ys, ds) = jax.lax.scan(step, state, None, length=every)
         if cfg.progress:
             jax.debug.callback(_report, state[0])
@@ -90,8 +92,16 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every):
 
     j0 = P["geometry"].j_inv if refresh else jnp.zeros(())
     init = (jnp.asarray(0.0), y0, carry0, jnp.asarray(0), jnp.asarray(0), j0)
-    final, out = jax.lax.scan(saved, init, None, length=n_save)
-    return final, out
+    if n_live is None:
+        return jax.lax.scan(lambda s, _: block(s), init, None, length=n_save)
+
+    shape = jax.eval_shape(block, init)[1]
+
+    def idle(state):
+        return state, jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), shape)
+
+    # The count is the same for every run of a batch: under vmap this stays a cond.
+    return jax.lax.scan(lambda s, k: jax.lax.cond(k < n_live, block, idle, s), init, jnp.arange(n_save))
 
 
 def _diffrax_rk4():
@@ -167,10 +177,13 @@ def _diffrax_run(cfg: Config, P, y0, carry0, dt, n_save, every, method, rtol, at
     return ts, ys, ds, cs["gamma"], sol.result, stats
 
 
-def run_program(cfg, P, y0, carry0, dt, n_save, every, method="rk4", rtol=1e-6, atol=1e-6):
-    """The run's arrays (jittable; ``cfg``, ``n_save``, ``every``, ``method`` static)."""
+def run_program(cfg, P, y0, carry0, dt, n_save, every, method="rk4", rtol=1e-6, atol=1e-6, n_live=None):
+    """The run's arrays (jittable; ``cfg``, ``n_save``, ``every``, ``method`` static).
+    ``n_live`` (RK4 only; an integer, traced or not): compute only the first ``n_live``
+    of the ``n_save`` saved points, the rest being zeros, so that runs of different
+    lengths share the program of their common ``n_save``."""
     if method == "rk4":
-        final, (ts, ys, ds, gs, codes) = _rk4_run(cfg, P, y0, carry0, dt, n_save, every)
+        final, (ts, ys, ds, gs, codes) = _rk4_run(cfg, P, y0, carry0, dt, n_save, every, n_live)
         return dict(t=ts, y=ys, diag=ds, gamma=gs, code=codes, final_t=final[0], final_y=final[1])
     ts, ys, ds, gs, result, stats = _diffrax_run(cfg, P, y0, carry0, dt, n_save, every, method, rtol, atol)
     codes = jax.vmap(lambda y, d: _alive(cfg, y, d))(ys, ds)

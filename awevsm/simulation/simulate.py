@@ -389,7 +389,19 @@ def simulate(
         progress_sink[0] = progress
     n_steps = max(int(round(duration / dt)), 1)
     n_save = n_steps // save_every + 1
-    out = _run_jit(
-        cfg, P, y0, carry0, dt, n_save=n_save, every=save_every, method=method, rtol=rtol, atol=atol
-    )
-    return Trajectory.from_run(jax.device_get(out), cfg, st, kite)
+    if method == "rk4":
+        # One program per power of two of saved points: runs of other lengths reuse it
+        # (the blocks past n_save are not computed; their zeros are cut off here).
+        n_max = max(64, 1 << (n_save - 1).bit_length())
+        out = jax.device_get(
+            _run_jit(cfg, P, y0, carry0, dt, n_save=n_max, every=save_every, n_live=jnp.asarray(n_save))
+        )
+        out = {k: v if k.startswith("final") else jax.tree_util.tree_map(lambda a: a[:n_save], v)
+               for k, v in out.items()}  # fmt: skip
+    else:
+        out = jax.device_get(
+            _run_jit(
+                cfg, P, y0, carry0, dt, n_save=n_save, every=save_every, method=method, rtol=rtol, atol=atol
+            )
+        )
+    return Trajectory.from_run(out, cfg, st, kite)
