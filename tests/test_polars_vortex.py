@@ -228,3 +228,34 @@ def test_materialize_is_exact_identity_under_transformations():
     np.testing.assert_allclose(jax.grad(f)(x), 2 * x + jnp.cos(x), rtol=1e-15)
     np.testing.assert_allclose(jax.jacfwd(f)(x), 2 * x + jnp.cos(x), rtol=1e-15)
     np.testing.assert_allclose(jax.vmap(f)(jnp.stack([x, 2 * x])), [f(x), f(2 * x)], rtol=1e-15)
+
+
+def _full_search(xt, a):
+    return jnp.sum(xt[..., 1:-1] <= a[..., None], axis=-1)
+
+
+@pytest.mark.parametrize("dense", [False, True])
+def test_bucket_segment_is_the_full_search(naca2412, dense):
+    """The O(1) bucket lookup of an α segment (polars._segment) names the segment a
+    search over the whole row names, at random angles, at every node and at the
+    floats either side of it; ``dense``: a table with nodes 1e-4 rad apart, so that a
+    bucket holds several (a window of more than one)."""
+    t, ps = naca2412
+    if dense:
+        a = np.concatenate(
+            [np.linspace(-0.3, -0.1, 9), np.linspace(0.0, 0.004, 41), np.linspace(0.1, 0.3, 9)]
+        )
+        t = polars.AirfoilTable("dense", a, 2 * np.pi * a, 0.01 + a**2, 0 * a)
+        ps = polars.PolarSet.build([t])
+        assert ps.window > 1
+    x = np.asarray(ps.alpha)[0, 0]
+    nodes = x[np.abs(x) < 4]
+    rng = np.random.default_rng(1)
+    a = np.concatenate(
+        [rng.uniform(-np.pi, np.pi, 3000), nodes, np.nextafter(nodes, -9), np.nextafter(nodes, 9)]
+    )
+    a = jnp.asarray(a[(a >= -np.pi) & (a < np.pi)])
+    xt = jnp.broadcast_to(jnp.asarray(x), (a.size, x.size))
+    zero = np.zeros(a.size, int)
+    seg = jax.jit(lambda xt, a: polars._segment(ps, zero, zero, xt, a))(xt, a)
+    np.testing.assert_array_equal(np.asarray(seg), np.asarray(jax.jit(_full_search)(xt, a)))

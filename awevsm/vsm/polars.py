@@ -190,8 +190,9 @@ class PolarSet:
     rows are increasing and padded with large abscissae; ``delta`` (K, D) holds each
     airfoil's δ nodes [rad], padded with large values; ``wdelta`` (K, D, D) the
     finite-difference weights of the δ slopes. ``n_delta`` and ``zero_row`` (static)
-    are each airfoil's row count and the index of its δ = 0 row. Evaluated by
-    :func:`evaluate`.
+    are each airfoil's row count and the index of its δ = 0 row. ``bucket`` (K, D, B+1)
+    and ``window`` (static) find a row's α segment in O(1) (:func:`_bucket_counts`);
+    they are derived from ``alpha`` by :meth:`build`. Evaluated by :func:`evaluate`.
     """
 
     alpha: jax.Array
@@ -203,9 +204,11 @@ class PolarSet:
     dcm: jax.Array
     delta: jax.Array
     wdelta: jax.Array
+    bucket: jax.Array | None = None
     names: tuple[str, ...] = dataclasses.field(metadata=dict(static=True), default=())
     n_delta: tuple[int, ...] = dataclasses.field(metadata=dict(static=True), default=())
     zero_row: tuple[int, ...] = dataclasses.field(metadata=dict(static=True), default=())
+    window: int = dataclasses.field(metadata=dict(static=True), default=0)
 
     @property
     def thin(self) -> np.ndarray:
@@ -249,14 +252,56 @@ class PolarSet:
             delta[k] = np.concatenate([deltas, _DPAD + np.arange(D - n)])
             wdelta[k, :n, :n] = _gradient_weights(deltas)
         names = tuple(t if isinstance(t, str) else t.name for t in tables)
+        bucket, window = _bucket_counts(out["alpha"])
         return PolarSet(
             **{k: jax.device_put(v) for k, v in out.items()},  # device_put compiles nothing
             delta=jax.device_put(delta),
             wdelta=jax.device_put(wdelta),
+            bucket=jax.device_put(bucket),
+            window=window,
             names=names,
             n_delta=tuple(len(a[0]) for a in airfoils),
             zero_row=tuple(a[2] for a in airfoils),
         )
+
+
+#: Uniform buckets over the wrapped range [-π, π) that :func:`_segment` looks α up in,
+#: and the margin [rad] by which a bucket's node window overlaps its neighbours' (far
+#: above the rounding of the bucket index, far below any node spacing that matters).
+_BUCKETS = 2048
+_MARGIN = 1e-9
+
+
+def _bucket_counts(alpha: np.ndarray, buckets: int = _BUCKETS):
+    """``(counts (K, D, B+1), window)`` for the α rows ``alpha`` (K, D, M).
+
+    With the interior nodes ``x = alpha[..., 1:-1]`` and the bucket edges
+    ``e_b = −π + 2π b / B``, ``counts[..., b] = #{x ≤ e_b − margin}`` and ``window`` is the
+    most nodes any bucket holds in ``(e_b − margin, e_{b+1} + margin]``. For α in bucket
+    b, ``#{x ≤ α}`` is then ``counts[b]`` plus the count among the ``window`` nodes after
+    it: the segment index of a search over the whole row, from a handful of gathers."""
+    x = alpha[..., 1:-1]
+    edges = -np.pi + 2 * np.pi * np.arange(buckets + 1) / buckets
+    counts = np.sum(x[..., None, :] <= (edges - _MARGIN)[:, None], axis=-1)
+    upper = np.sum(x[..., None, :] <= (edges + _MARGIN)[:, None], axis=-1)
+    window = int(max(1, np.max(upper[..., 1:] - counts[..., :-1])))
+    # Stored as floats (exact integers): the kite's arrays are packed as one float64
+    # pytree (awevsm._flat).
+    return counts.astype(np.float64), window
+
+
+def _segment(polars: PolarSet, index, rows, xt, a):
+    """The segment index ``#{x ≤ a}`` of the interior nodes ``x = xt[..., 1:-1]`` of the
+    rows ``(index, rows)`` (static, broadcasting to ``a``'s shape), a in [-π, π)."""
+    if polars.bucket is None:  # a set built elsewhere: the full search
+        return jnp.sum(xt[..., 1:-1] <= a[..., None], axis=-1)
+    nb = polars.bucket.shape[-1] - 1
+    b = jnp.clip(jnp.floor((a + np.pi) * (nb / (2 * np.pi))).astype(jnp.int32), 0, nb - 1)
+    start = polars.bucket[index, rows, b].astype(jnp.int32)
+    c = polars.window
+    x = jnp.concatenate([xt[..., 1:-1], jnp.full((*xt.shape[:-1], c), jnp.inf, xt.dtype)], axis=-1)
+    cand = jnp.take_along_axis(x, start[..., None] + np.arange(c, dtype=np.int32), axis=-1)
+    return start + jnp.sum(cand <= a[..., None], axis=-1, dtype=jnp.int32)
 
 
 def _hermite_basis(t, slope: bool):
@@ -275,7 +320,7 @@ def _combine(basis, h, y0, m0, y1, m1):
     return b00 * y0 + b10 * h * m0 + b01 * y1 + b11 * h * m1
 
 
-def _interp_alpha(tab, a, nf: int, slope: bool):
+def _interp_alpha(tab, a, nf: int, slope: bool, i=None):
     """C¹ cubic Hermite in α of packed table rows.
 
     ``tab`` (..., M, 1 + 2 nf) holds per node [α, y_1 … y_nf, m_1 … m_nf] (values and
@@ -285,7 +330,8 @@ def _interp_alpha(tab, a, nf: int, slope: bool):
     with ``slope``, their α-derivatives (..., nf) from the differentiated basis.
     """
     xt = tab[..., 0]
-    i = jnp.sum(xt[..., 1:-1] <= a[..., None], axis=-1)
+    if i is None:
+        i = jnp.sum(xt[..., 1:-1] <= a[..., None], axis=-1)
     seg = jnp.take_along_axis(tab, jnp.stack([i, i + 1], axis=-1)[..., None], axis=-2)  # (..., 2, 1 + 2 nf)
     x0, x1 = seg[..., 0, 0], seg[..., 1, 0]
     h = x1 - x0
@@ -336,10 +382,15 @@ def _evaluate_column(polars: PolarSet, index: np.ndarray, wrapped, delta, fields
     n_delta = np.asarray(polars.n_delta, dtype=int)[index]
     if delta is None or not np.any(n_delta > 1):
         rows = np.asarray(polars.zero_row, dtype=int)[index]
-        return _interp_alpha(_table(polars, index, rows, fields), wrapped, nf, slope)
+        tab = _table(polars, index, rows, fields)
+        return _interp_alpha(tab, wrapped, nf, slope, _segment(polars, index, rows, tab[..., 0], wrapped))
     D = polars.alpha.shape[1]
-    tab = _table(polars, index[:, None], np.arange(D)[None, :], fields)  # (N, D, M, 1 + 2F)
-    f, df = _interp_alpha(tab, wrapped[:, None], nf, slope)  # (N, D, F)
+    rows = np.arange(D)[None, :]
+    tab = _table(polars, index[:, None], rows, fields)  # (N, D, M, 1 + 2F)
+    i = _segment(
+        polars, index[:, None], rows, tab[..., 0], jnp.broadcast_to(wrapped[:, None], (len(index), D))
+    )
+    f, df = _interp_alpha(tab, wrapped[:, None], nf, slope, i)  # (N, D, F)
     if slope:
         f = jnp.concatenate([f, df], axis=-1)  # the δ interpolation is linear in the rows
     out = _interp_delta(delta, polars.delta[index], jnp.asarray(n_delta), polars.wdelta[index], f)
