@@ -39,6 +39,53 @@ CONSTRAINTS = ["tension<=design", "stall>=2", "controls<=1", "static_margin>=0.0
 W = 12.0
 
 
+#: The designs measured for the first call (issue 33, "its first call: <= 15 s"), written below
+#: the generated tables. Measured on this machine (two cores shared with other jobs) with
+#: one-off A/B scripts: the old and the new design program traced and compiled in one
+#: process in both orders, or alternating fresh processes of this benchmark's ``--phases``
+#: against a ``git archive`` of the previous commit on ``PYTHONPATH``.
+NOTES = """
+## The first call: what it is made of, and the designs measured
+
+Before this work (commit 8ede6ea; load about 1-2): the study's first call 25.8 s, of which the design
+program's first evaluation 13.6 s (trace 6.9 s + XLA compile 9.5 s measured alone, 3.97 MB of StableHLO), the
+setup 8.3 s (the start's trims and their programs 4.2 s, the designed-kite program 1.5 s, eager evaluations of
+the polars for the control range 1.9 s and of the geometry about 1 s), the search about 4-9 s (15 to 32
+evaluations: SLSQP's path changes with the trim programs' rounding, which depends on when they move up a
+compile tier). Pieces of the program alone (quick tier, load 1.6): the VSM's aerodynamics with their Jacobian
+in the trim unknowns and the variables 2.2 s trace + 4.4 s compile (1.69 MB); the stability derivatives
+(a 2-tangent jacfwd in alpha, beta nested in the outer jacfwd: second derivatives through the VSM) 5.1 + 5.2 s
+(2.49 MB); the program without the stability rows 1.7 + 6.8 s (2.27 MB).
+
+| design | measured | kept |
+|---|---|---|
+| the first azimuth's VSM solve gives both the aerodynamics and, by the nested jacfwd, the stability derivatives (the program held two solves there) | trace + compile 15.8 -> 13.4 s (first position in each order), StableHLO 3.97 -> 3.45 MB; values and Jacobian equal to 8e-15 | yes |
+| the design program compiled in a background thread while the start is trimmed (XLA releases the GIL) | a fresh process's first call at load 3: setup 10.5 s, then 6.5-7.5 s waiting for the program (it overlaps only where a core is free) | yes |
+| the control range's lift slope from the stall search's compiled program instead of eager polar evaluations | control_limits 1.91 -> 0.02 s | yes |
+| stop SLSQP at the first iterate where the KKT conditions hold | the study 32 -> 14 evaluations (the 18 after the optimum changed the power in its tenth digit) | yes |
+| the search's trims capped at 12 Levenberg-Marquardt iterations (warm starts converge in <= 6) | the 9 failed trims of the study 5.84 -> 2.13 s; the study after compilation 8.2 -> 4.7 s | yes |
+| both design programs compiled ahead from the moment the structure is known (stall angles, control ranges and LQR weights made the program's data) | first call 23.1 -> 19.3 s and 26.8 -> 21.7 s in two alternating A/B pairs (load 2.7-3.2) | yes |
+
+Considered, not built: the trim's shared state-Jacobian program gives the stability derivatives' values but
+not their derivatives in the design (second derivatives in the geometry and the state), which need a
+forward-over-forward pass through the VSM in any form; the derivatives in the variables that move the
+geometry need a VSM pass with geometry tangents, which no existing program has. vmap / lax.map over
+azimuths: the study has one azimuth (the thesis' form). Splitting the program into parts compiled in
+parallel threads: the machine's two cores are shared with other jobs (load 2-5 during these measurements),
+so the parts would compete with the main thread's trims; not measured.
+
+The closed-loop constraint (opt-in) roughly doubles the design program (its v_r = 0 trim block and the
+linearisation's nested jacfwd through the VSM: the third row of the table above) and adds about 20 s to the
+first call; after compilation its study takes an extra trim per evaluation.
+
+**Target not met.** The study's first call in a fresh process with an empty cache (the issue's definition) is
+above 15 s on this shared two-core machine (about 21-22 s in the tables above, at the load stated; 50.4 s was
+recorded before this work at load 5-6, 25.8 s at load 1-2). The narrower "first evaluation" is not met either:
+it ends after setup + wait, about 20 s into the call. With the executable store warm (the second command) the
+study takes 8 s. The evaluation/trim ratio and the study after compilation are met.
+"""
+
+
 def _study_bounds(kite):
     span0 = float(np.asarray(kite.params["wing"]["leading_edge"])[-1, 1] * 2)
     chord0 = float(np.asarray(kite.params["wing"]["chord"])[0])
@@ -163,6 +210,7 @@ def main():
         np.asarray(out[1])
         t_eval.append(time.perf_counter() - t0)
     te, tt = np.median(t_eval), np.median(t_trim)
+    n_after = program.compiled_count()  # before the anatomy below compiles other structures
     # The command line twice in fresh processes sharing an empty on-disk cache
     # (AWEVSM_CACHE_DIR): the first compiles and stores the programs, the second loads them.
     cli = []
@@ -211,7 +259,7 @@ def main():
         f"| study, first call (this process: compilation included) | {t_first:.1f} s | ≤ 15 s |",
         f"| `awevsm optimise` (the study), a fresh process, empty cache | {cli[0][0]:.1f} s (exit {cli[0][1]}) | |",
         f"| the same command again, the cache warm | {cli[1][0]:.1f} s (exit {cli[1][1]}) | |",
-        f"| compiled design programs after both runs | {program.compiled_count()} (after the first: {n_compiled}) | no growth |",
+        f"| compiled design programs after both runs | {n_after} (after the first: {n_compiled}) | no growth |",
         f"| power start → optimum | {r.objective_start / 1e6:.3f} → {r.objective / 1e6:.3f} MW (Loyd {r.loyd_bound / 1e6:.3f}) | |",
         f"| status | {r.status.reason}, KKT stationarity {r.kkt['stationarity']:.1e} | |",
         "",
@@ -240,7 +288,7 @@ def main():
         "|---|---:|---:|---:|",
     ]
     lines += [f"| {n} | {tl:.1f} s | {tc:.1f} s | {mb:.2f} MB |" for n, tl, tc, mb in anatomy]
-    lines.append("")
+    lines.append(NOTES)
     text = "\n".join(lines)
     print(text)
     if a.out:
