@@ -155,7 +155,7 @@ def _anatomy(constraint_sets):
                 t.join()
 
         def impl(*args, prob):
-            return program._evaluate_impl(*args, prob)
+            return program.value_and_jacobian(*args, prob)
 
         f = jax.jit(impl, static_argnames=("prob",), compiler_options=_compile.QUICK)
         t0 = time.perf_counter()

@@ -9,7 +9,8 @@ Loyd's bound), :mod:`~awevsm.design.tether_strength` (the design load),
 (the control range), :mod:`~awevsm.design.constraints` (names, bounds, scales),
 :mod:`~awevsm.design.functions` (objective and constraints of a design),
 :mod:`~awevsm.design.program` (the compiled value-and-Jacobian program),
-:mod:`~awevsm.design.stability` (the closed-loop check at the optimum),
+:mod:`~awevsm.design.stability` (the closed-loop constraint and check),
+:mod:`~awevsm.design.kkt` (multipliers and stationarity),
 :mod:`~awevsm.design.optimise` (``awevsm.optimise``), :mod:`~awevsm.design.kitefile`
 (the optimal kite as a kite file).
 """

@@ -38,6 +38,7 @@ from awevsm.design import program
 from awevsm.design.constraints import CONSTRAINTS, DEFAULT_CONSTRAINTS, parse_constraints
 from awevsm.design.controls import control_limits as _control_limits
 from awevsm.design.functions import DesignProblem, linear_conditions, problem_data
+from awevsm.design.kkt import constraint_rows, multipliers
 from awevsm.design.mass import MassModel, mass_model
 from awevsm.design.stability import lqr_weights
 from awevsm.design.stall import stall_angles
@@ -329,39 +330,6 @@ def setup(kite: Kite, conditions: TrimConditions, variables, constraints=DEFAULT
     return d
 
 
-def _rows(prob: DesignProblem):
-    """The row slice of each constraint in g."""
-    out, i = {}, 0
-    for name, n in prob.n_rows.items():
-        out[name] = slice(i, i + n)
-        i += n
-    return out
-
-
-def _multipliers(grad_f, G, g, u, active_tol, bound_tol=1e-7):
-    """NNLS multipliers of the active set (module docstring)."""
-    from scipy.optimize import nnls
-
-    act = np.flatnonzero(g >= -active_tol)
-    at_lo = np.flatnonzero(u <= bound_tol)
-    at_hi = np.flatnonzero(u >= 1 - bound_tol)
-    n = len(u)
-    cols = [G[act].T] if len(act) else []
-    cols += [-np.eye(n)[:, at_lo], np.eye(n)[:, at_hi]]
-    A = np.concatenate(cols, axis=1) if cols else np.zeros((n, 0))
-    if A.shape[1] == 0:
-        lam = np.zeros(0)
-        res = float(np.max(np.abs(grad_f)))
-    else:
-        lam, _ = nnls(A, -grad_f)
-        res = float(np.max(np.abs(grad_f + A @ lam)))
-    full = np.zeros(len(g))
-    full[act] = lam[: len(act)]
-    mu_lo = dict(zip(at_lo.tolist(), lam[len(act) : len(act) + len(at_lo)], strict=True))
-    mu_hi = dict(zip(at_hi.tolist(), lam[len(act) + len(at_lo) :], strict=True))
-    return full, mu_lo, mu_hi, res
-
-
 def optimise(
     kite: Kite,
     conditions: TrimConditions,
@@ -474,7 +442,7 @@ def optimise(
         # in the megawes study took as many evaluations again after the optimum was
         # reached (the last ones changing the power in its tenth digit).
         g_u = v[1:]
-        lam_u, _, _, stat_u = _multipliers(-Jv[0] * span / p_ref, Jv[1:] * span[None, :], g_u,
+        lam_u, _, _, stat_u = multipliers(-Jv[0] * span / p_ref, Jv[1:] * span[None, :], g_u,
                                            np.clip(u, 0.0, 1.0), active_tol)  # fmt: skip
         feas_u = max(0.0, float(np.max(g_u, initial=0.0)))
         if (
@@ -501,14 +469,14 @@ def optimise(
         g = vals[1:]
         grad_f = -J[0] * span / p_ref
         G = J[1:] * span[None, :]
-        lam, mu_lo, mu_hi, stat = _multipliers(grad_f, G, g, u, active_tol)
+        lam, mu_lo, mu_hi, stat = multipliers(grad_f, G, g, u, active_tol)
         if stopped["kkt"] or stat <= kkt_tol or nit >= max_iter or not (res.success or int(res.status) == 8):
             break
         u0 = u  # restart: SLSQP's quasi-Newton Hessian starts again from the identity
     feas = float(max(0.0, np.max(g, initial=0.0)))
     comp = float(np.max(np.abs(lam * g), initial=0.0))
     kkt = {"stationarity": stat, "feasibility": feas, "complementarity": comp}
-    rows = _rows(d.prob)
+    rows = constraint_rows(d.prob)
     qty = {k: (np.asarray(a), np.asarray(b)) for k, (a, b) in aux["quantities"].items()}
     report = {}
     for name, sense, _bound, scale in d.prob.constraints:

@@ -27,10 +27,10 @@ import numpy as np
 from awevsm import _compile
 from awevsm.design.functions import DesignProblem, design_functions, design_point
 
-__all__ = ["evaluate", "design_kite", "compiled_count", "compile_ahead"]
+__all__ = ["evaluate", "value_and_jacobian", "design_kite", "compiled_count", "compile_ahead"]
 
 
-def _evaluate_impl(kite0, cond0, X, z, data, prob: DesignProblem):
+def value_and_jacobian(kite0, cond0, X, z, data, prob: DesignProblem):
     """``(values, jacobian, residual, aux)`` (``data``: the problem's numbers,
     :func:`~awevsm.design.functions.problem_data`): ``values`` = (power [W], g rows...) at the
     trims' exact roots (to second order in their residual),
@@ -63,7 +63,7 @@ def _evaluate_impl(kite0, cond0, X, z, data, prob: DesignProblem):
 #: save ~0.14 s an evaluation, which a search of tens of evaluations never pays back; and
 #: a first call served by a compilation cache would otherwise set a low tier-up threshold
 #: and recompile in the middle of a search.
-evaluate = _compile.Program(_evaluate_impl, ("prob",), quick_only=True, name="awevsm.design")
+evaluate = _compile.Program(value_and_jacobian, ("prob",), quick_only=True, name="awevsm.design")
 
 
 def compile_ahead(
