@@ -89,7 +89,7 @@ def main(argv=None):
     cfg, P, y0, c0, _ = setup(kite, tr, conditions=cond, trim_options=opts)
     R0 = float(tr.x[1])
     chosen = 0.01
-    for dt in (0.02, 0.04) if a.quick else (0.01, 0.02, 0.04, 0.05):
+    for dt in (0.05, 0.25) if a.quick else (0.01, 0.02, 0.05, 0.1, 0.2, 0.25):
         n = int(round(lap / dt))
         o1 = _run(cfg, P, y0, c0, dt, n_save=n + 1, every=1)
         o4 = _run(cfg, P, y0, c0, dt / 4, n_save=n + 1, every=4)
@@ -101,49 +101,59 @@ def main(argv=None):
         if err <= 1e-4:
             chosen = dt
     out()
-    out(f"Timed at dt = {chosen:g} s (RK4, four evaluations per step).")
+    out(f"Timed at dt = {chosen:g} s, the largest step whose lap is within 1e-4 R0 of the lap at dt/4 "
+        "(the issue's condition), and at 0.05 s for comparison (RK4, four evaluations per step).")  # fmt: skip
     out()
     T = 10.0 if a.quick else 30.0
-    rows = []
-    simple = run_case(cfg, P, y0, c0, chosen, T)
-    rows.append(("VSM in the loop, simple tether", simple, "≥ 100 ×"))
     cfg_l, P_l, y0_l, c0_l, _ = setup(
         kite, awevsm.trim(kite, cond, opts_l), conditions=cond, trim_options=opts_l
     )
-    lumped = run_case(cfg_l, P_l, y0_l, c0_l, chosen, T)
-    rows.append(("VSM in the loop, quasi-static lumped tether", lumped, "≥ 50 ×"))
     t0 = time.perf_counter()
     cfg_t, P_t, y0_t, c0_t, _ = setup(kite, tr, conditions=cond, trim_options=opts, aero="lut")
     t_lut_build = time.perf_counter() - t0
-    lut = run_case(cfg_t, P_t, y0_t, c0_t, chosen, T)
-    rows.append(("LUT aerodynamics, simple tether", lut, "VSM ≤ 5 × LUT"))
-    # batch of 64 winds
-    n = int(round(T / chosen))
     Ws = jnp.linspace(13.0, 17.0, 64)
+    tables = {}
+    for dt_t in sorted({chosen, 0.05}, reverse=True):
+        rows = []
+        simple = run_case(cfg, P, y0, c0, dt_t, T)
+        rows.append(("VSM in the loop, simple tether", simple, "≥ 100 ×"))
+        lumped = run_case(cfg_l, P_l, y0_l, c0_l, dt_t, T)
+        rows.append(("VSM in the loop, quasi-static lumped tether", lumped, "≥ 50 ×"))
+        lut = run_case(cfg_t, P_t, y0_t, c0_t, dt_t, T)
+        rows.append(("LUT aerodynamics, simple tether", lut, "VSM ≤ 5 × LUT"))
+        n = int(round(T / dt_t))
 
-    def batch(Ws):
-        return jax.vmap(
-            lambda W: run_program(cfg, dict(P, wind=dict(P["wind"], W=W)), y0, c0, chosen, n + 1, 1)["y"][-1]
-        )(Ws)
+        def batch(Ws, dt_t=dt_t, n=n):
+            return jax.vmap(
+                lambda W: run_program(cfg, dict(P, wind=dict(P["wind"], W=W)), y0, c0, dt_t, n + 1, 1)["y"][
+                    -1
+                ]
+            )(Ws)
 
-    bj = jax.jit(batch)
-    t0 = time.perf_counter()
-    jax.block_until_ready(bj(Ws))
-    b_first = time.perf_counter() - t0
-    b_t, _ = _timed(lambda: bj(Ws), reps=2)
+        bj = jax.jit(batch)
+        t0 = time.perf_counter()
+        jax.block_until_ready(bj(Ws))
+        b_first = time.perf_counter() - t0
+        b_t, _ = _timed(lambda bj=bj: bj(Ws), reps=2)
+        tables[dt_t] = (rows, simple, lumped, lut, b_t, b_first)
     out("## The table")
     out()
-    out("| measure | result | target |")
-    out("|---|---:|---|")
-    for name, r, target in rows:
-        out(
-            f"| {name} | {r['speed']:.0f} × real time ({r['run'] / (4 * T / chosen) * 1e6:.0f} µs per evaluation) | {target} |"
-        )
-    out(f"| VSM run / LUT run (same process) | {simple['run'] / lut['run']:.2f} × | ≤ 5 × |")
-    out(
-        f"| vmapped batch of 64 runs (winds 13–17 m/s) | {64 * T / b_t:.0f} × real time in aggregate | ≥ 2 000 × |"
-    )
-    out(f"| first call of a run (trace + compile + run, simple tether) | {simple['first']:.1f} s | ≤ 10 s |")
+    out(f"| measure | result at dt = {chosen:g} s | at dt = 0.05 s | target |")
+    out("|---|---:|---:|---|")
+    cols = [tables[chosen], tables[0.05]]
+    for k, (name, _, target) in enumerate(cols[0][0]):
+        cells = [
+            f"{c[0][k][1]['speed']:.0f} × real time ({c[0][k][1]['run'] / (4 * T / d) * 1e6:.0f} µs per evaluation)"
+            for c, d in zip(cols, (chosen, 0.05), strict=True)
+        ]
+        out(f"| {name} | {cells[0]} | {cells[1]} | {target} |")
+    ratio = [c[1]["run"] / c[3]["run"] for c in cols]
+    out(f"| VSM run / LUT run (same process) | {ratio[0]:.2f} × | {ratio[1]:.2f} × | ≤ 5 × |")
+    agg = [64 * T / c[4] for c in cols]
+    out(f"| vmapped batch of 64 runs (winds 13–17 m/s) | {agg[0]:.0f} × real time in aggregate | {agg[1]:.0f} × | ≥ 2 000 × |")  # fmt: skip
+    first = [c[1]["first"] for c in cols]
+    out(f"| first call of a run (trace + compile + run, simple tether) | {first[0]:.1f} s | {first[1]:.1f} s | ≤ 10 s |")  # fmt: skip
+    simple, lumped, b_first = tables[chosen][1], tables[chosen][2], tables[chosen][5]
     import subprocess
 
     cmd = ["awevsm", "simulate", "megawes", "--duration", "60", "--json"]
@@ -153,13 +163,13 @@ def main(argv=None):
         t0 = time.perf_counter()
         subprocess.run(cmd, capture_output=True, check=True)
         walls.append(time.perf_counter() - t0)
-    out(f"| warm `awevsm simulate megawes --duration 60` (whole process) | {min(walls):.1f} s | ≤ 5 s |")
+    out(f"| warm `awevsm simulate megawes --duration 60` (whole process, its default dt 0.05 s) | {min(walls):.1f} s | | ≤ 5 s |")  # fmt: skip
     out()
     out(f"Trim {t_trim:.1f} s; LUT built on the fly in {t_lut_build:.1f} s (27 × 13 α, β solves); "
         f"batch compile {b_first:.1f} s; lumped first call {lumped['first']:.1f} s.")  # fmt: skip
     out()
     # ----- the Γ solve's designs
-    out("## The Γ solve per evaluation (the same 10 s run, simple tether)")
+    out(f"## The Γ solve per evaluation (a 10 s run at dt = {chosen:g} s, simple tether)")
     out()
     out(
         "| design | µs per evaluation | × real time | Γ iterations per evaluation (after the first) | max scaled residual |"
@@ -190,7 +200,7 @@ def main(argv=None):
         )
     out()
     # ----- integrators
-    out("## Integrator: lax.scan RK4 against diffrax (simple tether, 10 s)")
+    out(f"## Integrator: lax.scan RK4 against diffrax (simple tether, 10 s at dt = {chosen:g} s)")
     out()
     out("| integrator | first call [s] | run [s] | × real time |")
     out("|---|---:|---:|---:|")

@@ -596,10 +596,11 @@ def test_free_flight_phugoid_in_time_matches_avl():
 
 @pytest.mark.slow
 def test_refreshed_chord_preconditioner_is_the_inverse_jacobian_and_keeps_the_run(coarse_circle):
-    """Away from the start (another wind), the chord solve's refreshed J⁻¹ is the exact
-    inverse of the Γ residual's Jacobian (against jax.jacfwd of the residual), the run
-    with it is the run without it (the roots are the same to the tolerance), and it
-    needs fewer chord steps per evaluation and never Newton."""
+    """Away from the start (another wind), the chord solve's refreshed preconditioner
+    is two Newton–Schulz steps towards the inverse of the Γ residual's Jacobian
+    (jax.jacfwd of the residual) from the start's inverse, the run with it is the run
+    without it (the roots are the same to the tolerance), and it needs fewer chord steps
+    per evaluation and never Newton."""
     from awevsm.simulation.model import chord_preconditioner, flight_state
     from awevsm.vsm.circulation import residual
     from awevsm.vsm.problem import point_problem, problem_static
@@ -617,9 +618,14 @@ def test_refreshed_chord_preconditioner_is_the_inverse_jacobian_and_keeps_the_ru
     assert np.all(np.asarray(b["diag"]["gamma_status"])[:, 0] > 0.5)
     # The refreshed inverse at the run's last state.
     y, g = b["final_y"], b["gamma"][-1]
-    j_inv = np.asarray(chord_preconditioner(cfg, P13, b["final_t"], y, g))
+    j_inv = np.asarray(chord_preconditioner(cfg, P13, b["final_t"], y, g, P["geometry"].j_inv))
     st, _, _ = flight_state(cfg, P13, b["final_t"], y)
     sysm = P["geometry"]
     pr = point_problem(P["kite"], st, sysm.panels, sysm.ref, sysm.cp, sysm.aic)
     J = np.asarray(jax.jacfwd(lambda x: residual(problem_static(P["kite"], cfg.solver), x, pr))(g))
-    assert np.max(np.abs(j_inv @ J - np.eye(J.shape[0]))) < 1e-10
+    # Two Newton–Schulz steps: with R = I − J X₀, I − J X = R⁴ exactly.
+    eye = np.eye(J.shape[0])
+    R = eye - J @ np.asarray(P["geometry"].j_inv)
+    R4 = np.linalg.matrix_power(R, 4)
+    assert np.max(np.abs((eye - J @ j_inv) - R4)) < 1e-12
+    assert np.max(np.abs(R4)) < 1e-2 * np.max(np.abs(R))

@@ -24,6 +24,7 @@ from functools import partial
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from awevsm._implicit import jvp_nonzero
 from awevsm.status import Status
@@ -36,7 +37,7 @@ from awevsm.vsm.circulation import (
     residual_scale,
     unless_none,
 )
-from awevsm.vsm.linalg import gauss_lu_factor, gauss_lu_solve, lu_factor, lu_solve
+from awevsm.vsm.linalg import lu_factor, lu_solve
 from awevsm.vsm.loads import loads_from_gamma
 from awevsm.vsm.problem import point_problem, problem_static
 
@@ -125,16 +126,21 @@ def chord_solve(kite, state, options, gamma0, system, n_iter: int = 2):
     )  # fmt: skip
 
 
-def inverse_jacobian(kite, state, options, gamma, system):
-    """J⁻¹ (N, N) of the Γ residual at ``gamma`` and ``state`` on the frozen ``system``:
-    a preconditioner for :func:`chord_solve` nearer the flight than the start's (not
-    differentiated)."""
+def inverse_jacobian(kite, state, options, gamma, system, j_inv):
+    """An update of the chord preconditioner ``j_inv`` (N, N) towards J⁻¹ of the Γ
+    residual at ``gamma`` and ``state`` on the frozen ``system`` (not differentiated).
+
+    Two Newton–Schulz steps: with ``R = I − J j_inv``, ``j_inv (I + R)(I + R²)`` leaves
+    the residual ``R⁴``: four (N × N) products, no factorisation (a LAPACK solve in this
+    place ran at a hundredth of its speed, and none may appear in programs sharded over
+    CPU devices). Where ``R`` is not a contraction (max row sum ≥ ½) ``j_inv`` is kept,
+    and the chord steps fall back to Newton as before."""
     static = problem_static(kite, options)
     problem = point_problem(kite, state, system.panels, system.ref, system.cp, system.aic)
     J = jacobian(static, jax.lax.stop_gradient(gamma), jax.lax.stop_gradient(problem))
-    if options.linear_solve == "gauss":  # no LAPACK call (programs sharded over CPU devices)
-        lu = gauss_lu_factor(J)
-        return jax.lax.stop_gradient(
-            jax.vmap(lambda e: gauss_lu_solve(lu, e), out_axes=1)(jnp.eye(J.shape[0]))
-        )
-    return jax.lax.stop_gradient(jnp.linalg.inv(J))
+    j_inv = jax.lax.stop_gradient(j_inv)
+    R = np.eye(J.shape[0]) - J @ j_inv
+    R2 = R @ R
+    new = j_inv + (j_inv @ R) @ (np.eye(J.shape[0]) + R2) + j_inv @ R2
+    ok = jnp.max(jnp.sum(jnp.abs(R), axis=1)) < 0.5
+    return jax.lax.stop_gradient(jnp.where(ok & jnp.all(jnp.isfinite(new)), new, j_inv))

@@ -56,7 +56,7 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every, n_live=None):
         if refresh:
             j_inv = jax.lax.cond(
                 (i % cfg.refresh == 0) & (i > 0),
-                lambda: chord_preconditioner(cfg, P, t, y, c["gamma"]),
+                lambda: chord_preconditioner(cfg, P, t, y, c["gamma"], j_inv),
                 lambda: j_inv,
             )
             Pi = dict(P, geometry=dataclasses.replace(P["geometry"], j_inv=j_inv))

@@ -329,13 +329,14 @@ def flight_state(cfg: Config, P: dict, t, y):
     return State(alpha=alpha, beta=beta, airspeed=V, rho=P["rho"], rates=rates, controls=u), qn, C
 
 
-def chord_preconditioner(cfg: Config, P: dict, t, y, gamma):
-    """The chord solve's inverse Γ Jacobian (N, N) at ``(t, y)`` and ``gamma`` (a
-    refresh of the frozen system's ``j_inv``; not differentiated)."""
+def chord_preconditioner(cfg: Config, P: dict, t, y, gamma, j_inv):
+    """The chord solve's preconditioner ``j_inv`` (N, N) refreshed towards the inverse
+    Γ Jacobian at ``(t, y)`` and ``gamma`` (:func:`~awevsm.simulation.fast_solve.inverse_jacobian`;
+    not differentiated)."""
     from awevsm.simulation.fast_solve import inverse_jacobian
 
     st, _, _ = flight_state(cfg, P, t, y)
-    return inverse_jacobian(P["kite"], st, cfg.solver, gamma, P["geometry"])
+    return inverse_jacobian(P["kite"], st, cfg.solver, gamma, P["geometry"], j_inv)
 
 
 def evaluate(cfg: Config, P: dict, t, y, carry):
