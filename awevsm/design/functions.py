@@ -69,6 +69,13 @@ class DesignProblem:
         return any(c[0] == "closed_loop" for c in self.constraints)
 
     @property
+    def kite_structure(self) -> DesignProblem:
+        """The part of the structure the designed kite depends on (the variables and the
+        mass model): the designed-kite program's key, so that other constraints reuse it."""
+        return dataclasses.replace(self, constraints=(), options=TrimOptions(), azimuths=(), n_panels=0,
+                                   strength=0.0, safety_factor=0.0)  # fmt: skip
+
+    @property
     def n_blocks(self) -> int:
         """The trims of the design: one per azimuth, and the v_r = 0 trim of ``closed_loop``."""
         return len(self.azimuths) + int(self.closed_loop)

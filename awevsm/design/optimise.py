@@ -162,7 +162,9 @@ class Design:
     def point(self, z):
         """The kite and conditions of the design z (physical)."""
         self._wait(0)
-        return program.design_kite(self.kite, self.conditions, np.asarray(z, dtype=float), prob=self.prob)
+        return program.design_kite(
+            self.kite, self.conditions, np.asarray(z, dtype=float), prob=self.prob.kite_structure
+        )
 
     def trims(self, z, X=None):
         """The trims of design z at every azimuth from the unknowns X (default: the last

@@ -81,7 +81,7 @@ def compile_ahead(
 
     def run(program, *args):
         try:
-            program.compile_ahead(*args, prob=prob)
+            program.compile_ahead(*args, prob=prob.kite_structure if program is design_kite else prob)
         except Exception:  # noqa: BLE001 - the first call reports it
             pass
 
