@@ -236,7 +236,7 @@ def _full_search(xt, a):
 
 @pytest.mark.parametrize("dense", [False, True])
 def test_bucket_segment_is_the_full_search(naca2412, dense):
-    """The O(1) bucket lookup of an α segment (polars._segment) names the segment a
+    """The O(1) bucket lookup of an α segment (polars.segment) names the segment a
     search over the whole row names, at random angles, at every node and at the
     floats either side of it; ``dense``: a table with nodes 1e-4 rad apart, so that a
     bucket holds several (a window of more than one)."""
@@ -257,5 +257,5 @@ def test_bucket_segment_is_the_full_search(naca2412, dense):
     a = jnp.asarray(a[(a >= -np.pi) & (a < np.pi)])
     xt = jnp.broadcast_to(jnp.asarray(x), (a.size, x.size))
     zero = np.zeros(a.size, int)
-    seg = jax.jit(lambda xt, a: polars._segment(ps, zero, zero, xt, a))(xt, a)
+    seg = jax.jit(lambda xt, a: polars.segment(ps, zero, zero, xt, a))(xt, a)
     np.testing.assert_array_equal(np.asarray(seg), np.asarray(jax.jit(_full_search)(xt, a)))

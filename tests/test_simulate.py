@@ -548,7 +548,7 @@ def test_a_batch_of_runs_sharded_over_devices_equals_one_device():
 
 
 @pytest.mark.slow
-def test_free_flight_phugoid_in_time_matches_avl():
+def test_free_flight_phugoid_and_short_period_in_time_match_avl():
     """Plane Vanilla (RobotLocomotion/avl runs/plane.avl with its mass file) in level
     flight at AVL's run-case speed, started 1 % fast: the airspeed's oscillation in time
     has AVL's phugoid frequency and decay within the flight-dynamics issue's phugoid
@@ -592,6 +592,41 @@ def test_free_flight_phugoid_in_time_matches_avl():
     assert abs(sigma / lin.real - 1) < 0.01 and abs(omega / abs(lin.imag) - 1) < 0.01
     tol = TOLERANCES["phugoid"]
     assert abs(sigma / avl.real - 1) < tol and abs(omega / abs(avl.imag) - 1) < tol
+
+    # The short period (ζ ≈ 0.94: gone before it completes a cycle, so no curve fit of
+    # one variable): a run started on the real part of its eigenvector, projected on
+    # the mode's left eigenvector; log c(t) grows as λ t.
+    model = awevsm.linear_free_flight(plane, tr, opts)
+    i = next(k for k, m in enumerate(awevsm.modes(model)) if m.name == "short period")
+    lam_sp = awevsm.modes(model)[i].eigenvalue
+    lam, vec = np.linalg.eig(model.A)
+    j = int(np.argmin(np.abs(lam - lam_sp)))
+    alt = 500.0
+    s0 = np.array(_y_to_free(jnp.asarray(start.y0), alt))
+    s0[0:3] /= 1.01  # the trim's velocity (start.y0 was started 1 % fast above)
+    v = np.real(vec[:, j]) / np.max(np.abs(vec[:, j])) * 1e-4 * float(tr.airspeed)
+    start_sp = from_flight_trim(plane, tr, altitude=alt)
+    start_sp = dataclasses.replace(start_sp, y0=np.array(_free_to_y(jnp.asarray(s0 + v), alt)))
+    sp = simulate(plane, start_sp, 0.3, dt=0.001, controller=None, solver=BODY)
+    assert sp.status.ok
+    w = np.linalg.inv(vec)[j]
+    y = np.column_stack([sp.position, sp.velocity, sp.quaternion, sp.rates])
+    ds = np.asarray(jax.vmap(lambda y: _y_to_free(y, alt))(jnp.asarray(y))) - s0
+    c = ds[:, :9] @ w[:9]  # the positions do not enter a mode with λ ≠ 0 (A's columns are zero)
+    lr = np.log(c / c[0])
+    k = (sp.t > 0.02) & (sp.t < 0.25)
+    fit = complex(
+        np.polyfit(sp.t[k], np.real(lr[k]), 1)[0], np.polyfit(sp.t[k], np.unwrap(np.imag(lr))[k], 1)[0]
+    )
+    # Against the linear model (measured: −14.3331 + 4.9677i against −14.3331 + 4.9677i),
+    # then AVL's eigenvalue (−14.264 + 5.006i) within the flight-dynamics issue's
+    # short-period tolerance.
+    assert abs(fit - lam[j]) < 0.01 * abs(lam[j])
+    avl_sp = [
+        complex(*m["eigenvalue"]) for m in ref["variants"]["rigid"]["modes"] if m["name"] == "short period"
+    ][0]
+    assert abs(fit.real / avl_sp.real - 1) < TOLERANCES["short period"]
+    assert abs(abs(fit.imag) / abs(avl_sp.imag) - 1) < TOLERANCES["short period"]
 
 
 @pytest.mark.slow

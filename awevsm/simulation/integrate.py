@@ -50,8 +50,15 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every, n_live=None):
     a = jnp.asarray([0.0, 0.5, 0.5, 1.0])
     b = jnp.asarray([1.0, 2.0, 2.0, 1.0]) / 6.0
 
+    # Γ's warm start for the stages half a step ahead (the second and the fourth) is
+    # extrapolated along Γ's rate over the last step, (Γ(t) − Γ(t − dt))/dt: the
+    # residual at the start of their chord steps falls from O(dt) to O(dt²).
+    predict = cfg.aero == "vsm"
+    shift = jnp.asarray([0.0, 0.5, 0.0, 0.5])
+
     def one_step(state, _):
-        t, y, c, code, i, j_inv = state
+        t, y, c, code, i, j_inv, g_prev = state
+        gdot = (c["gamma"] - g_prev) / dt if predict else None
         Pi = P
         if refresh:
             j_inv = jax.lax.cond(
@@ -63,12 +70,14 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every, n_live=None):
 
         def stage(c, x):
             t, y, k, acc, cc = c
-            ai, bi = x
+            ai, bi, si = x
+            if predict:
+                cc = dict(cc, gamma=cc["gamma"] + (si * dt) * gdot)
             kn, cn, d = f(t + ai * dt, y + ai * dt * k, cc, Pi)
             return (t, y, kn, acc + bi * kn, cn), d
 
         z = jnp.zeros_like(y)
-        (_, _, _, acc, c4), ds = jax.lax.scan(stage, (t, y, z, z, c), (a, b))
+        (_, _, _, acc, c4), ds = jax.lax.scan(stage, (t, y, z, z, c), (a, b, shift))
         d = jax.tree_util.tree_map(lambda v: v[0], ds)
         y1 = y + dt * acc
         stop = _alive(cfg, y, d)
@@ -77,7 +86,7 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every, n_live=None):
         y1 = jnp.where(ok, y1, y)
         c4 = jax.tree_util.tree_map(lambda u, v: jnp.where(ok, u, v), c4, c)
         t1 = jnp.where(ok, t + dt, t)
-        return (t1, y1, c4, code, i + 1, j_inv), (t, y, d)
+        return (t1, y1, c4, code, i + 1, j_inv, c["gamma"]), (t, y, d)
 
     # Reverse mode keeps only each step's carry and recomputes the step in the backward
     # pass (a checkpointed adjoint); a run that is not differentiated is unchanged.
@@ -91,7 +100,7 @@ def _rk4_run(cfg: Config, P, y0, carry0, dt, n_save, every, n_live=None):
         return state, (*first, state[2]["gamma"], state[3])
 
     j0 = P["geometry"].j_inv if refresh else jnp.zeros(())
-    init = (jnp.asarray(0.0), y0, carry0, jnp.asarray(0), jnp.asarray(0), j0)
+    init = (jnp.asarray(0.0), y0, carry0, jnp.asarray(0), jnp.asarray(0), j0, carry0["gamma"])
     if n_live is None:
         return jax.lax.scan(lambda s, _: block(s), init, None, length=n_save)
 

@@ -47,6 +47,7 @@ __all__ = [
     "evaluate",
     "flap_table",
     "lift_and_slope",
+    "segment",
 ]
 
 THIN = "thin"
@@ -265,7 +266,7 @@ class PolarSet:
         )
 
 
-#: Uniform buckets over the wrapped range [-π, π) that :func:`_segment` looks α up in,
+#: Uniform buckets over the wrapped range [-π, π) that :func:`segment` looks α up in,
 #: and the margin [rad] by which a bucket's node window overlaps its neighbours' (far
 #: above the rounding of the bucket index, far below any node spacing that matters).
 _BUCKETS = 2048
@@ -290,7 +291,7 @@ def _bucket_counts(alpha: np.ndarray, buckets: int = _BUCKETS):
     return counts.astype(np.float64), window
 
 
-def _segment(polars: PolarSet, index, rows, xt, a):
+def segment(polars: PolarSet, index, rows, xt, a):
     """The segment index ``#{x ≤ a}`` of the interior nodes ``x = xt[..., 1:-1]`` of the
     rows ``(index, rows)`` (static, broadcasting to ``a``'s shape), a in [-π, π)."""
     if polars.bucket is None:  # a set built elsewhere: the full search
@@ -383,11 +384,11 @@ def _evaluate_column(polars: PolarSet, index: np.ndarray, wrapped, delta, fields
     if delta is None or not np.any(n_delta > 1):
         rows = np.asarray(polars.zero_row, dtype=int)[index]
         tab = _table(polars, index, rows, fields)
-        return _interp_alpha(tab, wrapped, nf, slope, _segment(polars, index, rows, tab[..., 0], wrapped))
+        return _interp_alpha(tab, wrapped, nf, slope, segment(polars, index, rows, tab[..., 0], wrapped))
     D = polars.alpha.shape[1]
     rows = np.arange(D)[None, :]
     tab = _table(polars, index[:, None], rows, fields)  # (N, D, M, 1 + 2F)
-    i = _segment(
+    i = segment(
         polars, index[:, None], rows, tab[..., 0], jnp.broadcast_to(wrapped[:, None], (len(index), D))
     )
     f, df = _interp_alpha(tab, wrapped[:, None], nf, slope, i)  # (N, D, F)
