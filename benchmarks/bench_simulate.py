@@ -121,6 +121,19 @@ def main(argv=None):
         rows.append(("VSM in the loop, quasi-static lumped tether", lumped, "≥ 50 ×"))
         lut = run_case(cfg_t, P_t, y0_t, c0_t, dt_t, T)
         rows.append(("LUT aerodynamics, simple tether", lut, "VSM ≤ 5 × LUT"))
+        # The host's speed drifts by up to 2 × within a run (other machines share its
+        # cores): the VSM and LUT runs are timed again in turns, best of each kept.
+        n = int(round(T / dt_t))
+        for _ in range(4):
+            for case, (c_, p_, y_, k_) in ((simple, (cfg, P, y0, c0)), (lut, (cfg_t, P_t, y0_t, c0_t))):
+                t_, _ = _timed(
+                    lambda c_=c_, p_=p_, y_=y_, k_=k_, d_=dt_t, n_=n: _run(
+                        c_, p_, y_, k_, d_, n_save=n_ + 1, every=1
+                    ),
+                    reps=1,
+                )
+                if t_ < case["run"]:
+                    case.update(run=t_, speed=T / t_)
         n = int(round(T / dt_t))
 
         def batch(Ws, dt_t=dt_t, n=n):
