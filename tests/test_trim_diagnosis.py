@@ -106,14 +106,17 @@ def test_fold_where_the_trims_stop():
     """46 panels (the benchmark's kite): warm-started trims over v_r. The fin tips' own
     ∂F/∂Γ falls to zero as √(v* − v_r), a saddle-node fold of the Γ problem; v* from
     the last two converged points lies between them and the first trim that fails.
-    The continuation starts at v_r 2.80 from the default guess: within 0.1 m/s of the fold
-    whether Levenberg-Marquardt from the default guess (its rudder far from the trim's)
-    comes back from the fin tips' stall depends on rounding (3.00 stops in some builds)."""
+    The continuation starts at v_r 2.00 from the default guess and is warm-started from
+    there: near the fold, whether Levenberg-Marquardt from the default guess (its rudder
+    far from the trim's) comes back from the fin tips' stall depends on rounding (3.00
+    and 2.80 stopped in some builds)."""
     kite = awevsm.load_kite(KITE)
     cond = T.TrimConditions.create(kite, wind=15.0)
     fin = surface_slices(kite.spec)["vt"]
     tips = [fin.start, fin.stop - 1]
-    r = T.trim(kite, cond.replace(reel_out=2.80), OPTS)
+    r = T.trim(kite, cond.replace(reel_out=2.00), OPTS)
+    assert bool(r.converged)
+    r = T.trim(kite, cond.replace(reel_out=2.80), OPTS, guess=np.asarray(r.x))
     assert bool(r.converged)
     x, vs, d2 = np.asarray(r.x), (3.00, 3.04, 3.08), []
     for v in vs:
