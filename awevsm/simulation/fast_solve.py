@@ -130,8 +130,9 @@ def inverse_jacobian(kite, state, options, gamma, system, j_inv):
     """An update of the chord preconditioner ``j_inv`` (N, N) towards J⁻¹ of the Γ
     residual at ``gamma`` and ``state`` on the frozen ``system`` (not differentiated).
 
-    Two Newton–Schulz steps: with ``R = I − J j_inv``, ``j_inv (I + R)(I + R²)`` leaves
-    the residual ``R⁴``: four (N × N) products, no factorisation (a LAPACK solve in this
+    Two Newton–Schulz steps: with ``R = I − J j_inv``, ``X₁ = j_inv (I + R)`` and
+    ``X₂ = X₁ (I + R²)`` leave the residual ``I − J X₂ = R⁴``: four (N × N) products, no
+    factorisation (a LAPACK solve in this
     place ran at a hundredth of its speed, and none may appear in programs sharded over
     CPU devices). Where ``R`` is not a contraction (max row sum ≥ ½) ``j_inv`` is kept,
     and the chord steps fall back to Newton as before."""
@@ -140,7 +141,7 @@ def inverse_jacobian(kite, state, options, gamma, system, j_inv):
     J = jacobian(static, jax.lax.stop_gradient(gamma), jax.lax.stop_gradient(problem))
     j_inv = jax.lax.stop_gradient(j_inv)
     R = np.eye(J.shape[0]) - J @ j_inv
-    R2 = R @ R
-    new = j_inv + (j_inv @ R) @ (np.eye(J.shape[0]) + R2) + j_inv @ R2
+    x1 = j_inv + j_inv @ R
+    new = x1 + x1 @ (R @ R)
     ok = jnp.max(jnp.sum(jnp.abs(R), axis=1)) < 0.5
     return jax.lax.stop_gradient(jnp.where(ok & jnp.all(jnp.isfinite(new)), new, j_inv))

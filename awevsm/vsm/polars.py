@@ -299,9 +299,12 @@ def segment(polars: PolarSet, index, rows, xt, a):
     nb = polars.bucket.shape[-1] - 1
     b = jnp.clip(jnp.floor((a + np.pi) * (nb / (2 * np.pi))).astype(jnp.int32), 0, nb - 1)
     start = polars.bucket[index, rows, b].astype(jnp.int32)
-    c = polars.window
-    x = jnp.concatenate([xt[..., 1:-1], jnp.full((*xt.shape[:-1], c), jnp.inf, xt.dtype)], axis=-1)
-    cand = jnp.take_along_axis(x, start[..., None] + np.arange(c, dtype=np.int32), axis=-1)
+    # The window's nodes, read from xt itself (interior node k is xt[k + 1]); indices
+    # past the row end are clipped to its last node, π or a padding abscissa, which no
+    # a < π reaches: they count nothing.
+    last = xt.shape[-1] - 1
+    k = jnp.minimum(start[..., None] + np.arange(1, polars.window + 1, dtype=np.int32), last)
+    cand = jnp.take_along_axis(xt, k, axis=-1)
     return start + jnp.sum(cand <= a[..., None], axis=-1, dtype=jnp.int32)
 
 
